@@ -13,8 +13,9 @@ cost?", and it checks that the defaults are on the best trade-off: a default-par
 Sweeps (:data:`SWEEPS`)
 -----------------------
 Each scene's sweep is a set of resolutions and, at each, the default parameters and the default
-with one parameter changed at a time (lower and higher), so every point is one knob away from
-the default. Errors:
+with one parameter changed at a time (lower and higher, or the other choice of a switch: the
+opening criterion, the viscosity switch), so every point is one knob away from the default.
+Errors:
 
 - ``evrard`` (gravity + SPH, to t = 0.8): mean |log10 rho / rho_ref| of the binned density
   against the 1D reference (``density_log_error``) and max |dE/E| (``energy_error``).
@@ -27,8 +28,8 @@ the default. Errors:
   (median of 3), over the opening angle theta (geometric) and the force tolerance alpha
   (relative criterion), with pytreegrav's curve over its theta on the same particles when it is
   installed (``force_rms``); and the energy drift max |dE/E| of runs over ``RUN_CROSSINGS``
-  half-mass crossing times against their wall time, over theta and the step accuracy eta
-  (``energy_error``).
+  half-mass crossing times against their wall time, over alpha (or the geometric criterion),
+  the step accuracy eta and dt_max (``energy_error``).
 
 Wall times are those of :class:`galsph.timers.Timers` (the whole run, output included, the IC
 generation and the comparison not); a warm-up run first loads or compiles every numba kernel,
@@ -36,6 +37,12 @@ so compile time is not in any point (it is reported separately on the command's 
 The machine's noise is part of each point (a shared 2-core machine varies by 10-30 %): a
 point off the front by less than that is within noise, and :func:`pareto_front` takes the
 timing and error noise into account when it flags points (``on_front_<metric>`` columns).
+
+Which front judges the defaults: where a scene has several error measures, the joint front of
+all of them (:func:`joint_pareto_front`, column ``on_front``). A longer time step gives the
+Evrard profile as accurately in less time but conserves energy worse: on the profile's own
+front the longest stable step always wins, which is not a better choice but a trade, and the
+joint front says so. The per-measure fronts are drawn to show the trades.
 
 Parameters read: none (each run reads its scene's recommended parameters plus the sweep's
 overrides; defaults from :mod:`galsph.config`).
@@ -107,9 +114,11 @@ alone changes little; the sweep varies both."""
 SWEEPS = {
     "evrard": {
         False: Sweep("evrard", "n_particles", (2500, 5000, 10000, 20000), 10000,
-                     {"Gravity:theta": (0.4, 0.9), "SPH:CFL_condition": (0.075, 0.3),
-                      "SPH:neighbours": (32, 64), "TimeIntegration:eta": (0.0125, 0.05),
-                      "SPH:viscosity_alpha": (0.4, 1.6)},
+                     {"Gravity:alpha": (0.0025, 0.01), "Gravity:opening": ("geometric",),
+                      "SPH:CFL_condition": (0.075, 0.3), "SPH:neighbours": (24, 48),
+                      "TimeIntegration:eta": (0.0125, 0.05),
+                      "SPH:viscosity_switch": ("balsara",),
+                      "SPH:viscosity_alpha_max": (1.0, 4.0)},
                      (2500, 5000, 10000, 20000), ("density_log_error", "energy_error"),
                      (f"TimeIntegration:time_end:{EVRARD_END}",)),
         True: Sweep("evrard", "n_particles", (500, 1000, 2000), 1000, {}, (),
@@ -119,21 +128,24 @@ SWEEPS = {
     "sod": {
         False: Sweep("sod", "resolution", (32, 64, 128), 64,
                      {"SPH:kernel": ("cubic_spline", "wendland_c6"),
-                      "SPH:CFL_condition": (0.075, 0.3), "SPH:viscosity_alpha": (0.4, 1.6)},
+                      "SPH:CFL_condition": (0.075, 0.3), "SPH:viscosity_alpha": (0.4, 1.6),
+                      "SPH:viscosity_switch": ("cullen_dehnen",)},
                      (32, 64), ("L1_rho", "L1_v_x", "L1_P")),
         True: Sweep("sod", "resolution", (16, 32), 32, {}, (), ("L1_rho", "L1_v_x", "L1_P")),
     },
     "sedov": {
         False: Sweep("sedov", "resolution", (24, 32, 48), 48,
                      {"SPH:kernel": ("wendland_c4", "wendland_c2"),
-                      "SPH:CFL_condition": (0.075, 0.3), "SPH:viscosity_alpha": (0.4, 1.6)},
+                      "SPH:CFL_condition": (0.075, 0.3), "SPH:viscosity_alpha": (0.4, 1.6),
+                      "SPH:viscosity_switch": ("cullen_dehnen",)},
                      (24, 32), ("L1_rho", "shock_radius_error", "energy_error")),
         True: Sweep("sedov", "resolution", (16, 24, 32), 24, {}, (),
                     ("L1_rho", "shock_radius_error", "energy_error")),
     },
     "plummer": {
         False: Sweep("plummer", "n_particles", (3000, 10000), 10000,
-                     {"Gravity:theta": (0.4, 0.9), "TimeIntegration:eta": (0.0125, 0.05),
+                     {"Gravity:alpha": (0.0025, 0.01), "Gravity:opening": ("geometric",),
+                      "TimeIntegration:eta": (0.0125, 0.05),
                       "TimeIntegration:dt_max": (PLUMMER_DT_MAX / 2, PLUMMER_DT_MAX * 4)},
                      (3000, 10000), ("force_rms", "energy_error"),
                      force_points={"sizes": (10_000, 100_000),
@@ -408,14 +420,48 @@ def _front_groups(rows: list[dict], metric: str, per_size: bool = False) -> list
 
 def add_front_columns(rows: list[dict], metrics, time_noise: float = TIME_NOISE,
                       error_noise: float = ERROR_NOISE, per_size: bool = False) -> None:
-    """``on_front_<metric>`` (1/0) for every galsph row that has the metric, in place, over the
-    groups of :func:`_front_groups`."""
+    """``on_front_<metric>`` (1/0) for every galsph row that has the metric, and ``on_front``
+    (1/0) for the joint front over all the metrics a row has (:func:`joint_pareto_front`), in
+    place, over the groups of :func:`_front_groups`."""
     for metric in metrics:
         for members in _front_groups(rows, metric, per_size):
             front = pareto_front([r["wallclock_s"] for r in members],
                                  [r[metric] for r in members], time_noise, error_noise)
             for row, flag in zip(members, front):
                 row[f"on_front_{metric}"] = int(flag)
+    groups = {tuple(id(r) for r in g): g for m in metrics
+              for g in _front_groups(rows, m, per_size)}
+    for members in groups.values():
+        mine = [m for m in metrics if all(_finite(r.get(m)) for r in members)]
+        front = joint_pareto_front([r["wallclock_s"] for r in members],
+                                   [[r[m] for m in mine] for r in members], time_noise,
+                                   error_noise)
+        for row, flag in zip(members, front):
+            row["on_front"] = int(flag)
+
+
+def joint_pareto_front(times, errors, time_noise: float = 0.0,
+                       error_noise: float = 0.0) -> np.ndarray:
+    """Boolean mask of the points on the Pareto front of (time, every error), all minimised.
+
+    ``errors`` is (points, metrics). Point j dominates point i when it is no slower and no
+    worse in any metric, and better in one of them by more than its noise: faster by more than
+    ``time_noise`` or more accurate by more than ``error_noise`` (relative). With one metric this
+    is :func:`pareto_front`. A scene with several error measures (the Evrard profile and its
+    energy error) is judged on this front: a run that is faster and as accurate in the profile
+    but conserves energy worse (a longer time step) is a trade, not a better choice.
+    """
+    times = np.asarray(times, dtype=np.float64)
+    errors = np.asarray(errors, dtype=np.float64).reshape(len(times), -1)
+    valid = np.isfinite(times) & np.all(np.isfinite(errors), axis=1)
+    on_front = valid.copy()
+    for i in np.flatnonzero(valid):
+        no_worse = (times <= times[i]) & np.all(errors <= errors[i], axis=1)
+        better = (times < (1.0 - time_noise) * times[i]) | \
+            np.any(errors < (1.0 - error_noise) * errors[i], axis=1)
+        if np.any(no_worse & better & valid):
+            on_front[i] = False
+    return on_front
 
 
 def _finite(value) -> bool:
@@ -490,15 +536,17 @@ def plot_sweep(rows: list[dict], sweep: Sweep, path: Path) -> None:
     colour_of = dict(zip(sizes, colours))
     for axis, metric in zip(axes[0], metrics):
         for members in _front_groups(rows, metric, sweep.front_per_size):
-            members = sorted(members, key=lambda r: r.get("Gravity:opening") == "relative")
+            def relative_force(r):
+                return r["kind"] == "force" and r.get("Gravity:opening") == "relative"
+
+            members = sorted(members, key=relative_force)
             t = np.array([r["wallclock_s"] for r in members])
             e = np.array([r[metric] for r in members])
             for i, r in enumerate(members):
-                marker = "D" if r.get("Gravity:opening") == "relative" else \
-                    ("s" if r["kind"] == "force" else "o")
+                marker = "D" if relative_force(r) else ("s" if r["kind"] == "force" else "o")
                 axis.scatter(t[i], e[i], s=24, marker=marker, color=colour_of[r["N"]],
                              label=f"galsph N = {int(r['N']):,}", zorder=3)
-            if any(r.get("Gravity:opening") == "relative" for r in members):
+            if any(relative_force(r) for r in members):
                 axis.scatter([], [], s=24, marker="D", color="0.5",
                              label="galsph relative criterion (alpha)")
             front = pareto_front(t, e)
@@ -545,10 +593,12 @@ def replot(csv_path, scene: str, quick: bool = False) -> None:
     plot_sweep(rows, sweep, Path(csv_path).with_suffix(".png"))
 
 
-def defaults_on_front(rows: list[dict], metric: str) -> list[tuple[int, bool]]:
-    """(N, on the front?) of each default-parameter galsph row that has ``metric``."""
-    return [(int(r["N"]), bool(r.get(f"on_front_{metric}", 0))) for r in rows
-            if r["code"] == "galsph" and r["default_parameters"] and _finite(r.get(metric))]
+def defaults_on_front(rows: list[dict], metric: str | None) -> list[tuple[int, bool]]:
+    """(N, on the front?) of each default-parameter galsph row that has ``metric`` (None: the
+    joint front of all the metrics, ``on_front``)."""
+    column = "on_front" if metric is None else f"on_front_{metric}"
+    return [(int(r["N"]), bool(r.get(column, 0))) for r in rows
+            if r["code"] == "galsph" and r["default_parameters"] and column in r]
 
 
 def run_sweep(scene: str, quick: bool = False, output_dir=".", progress=print) -> dict:
@@ -587,6 +637,7 @@ def run_sweep(scene: str, quick: bool = False, output_dir=".", progress=print) -
     write_csv(rows, csv_path, sweep.metrics)
     plot_sweep(rows, sweep, png_path)
     summary = {metric: defaults_on_front(rows, metric) for metric in sweep.metrics}
+    summary["all measures together"] = defaults_on_front(rows, None)
     return {"csv": csv_path, "png": png_path, "rows": rows, "defaults_on_front": summary,
             "seconds": time.perf_counter() - begun, "warm_up_seconds": compile_seconds}
 

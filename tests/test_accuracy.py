@@ -28,6 +28,20 @@ def test_pareto_front_by_hand():
     assert accuracy.pareto_front([1.0, 1.0], [0.1, 0.09], 0.1, 0.02).tolist() == [False, True]
 
 
+def test_joint_front_by_hand():
+    # point 1 is faster and as good in the first measure, worse in the second: a trade
+    times = [1.0, 0.7, 1.0, 1.2]
+    errors = [[0.10, 1e-4], [0.10, 3e-4], [0.08, 1e-4], [0.10, 1e-4]]
+    #        front        front (trade)  dominates 0 and 3  dominated (slower, no better)
+    assert accuracy.joint_pareto_front(times, errors, 0.1, 0.02).tolist() == \
+        [False, True, True, False]
+    # with one measure it is the one-measure front
+    rng = np.random.default_rng(3)
+    t, e = rng.uniform(1, 2, 20), rng.uniform(0.1, 0.2, 20)
+    assert accuracy.joint_pareto_front(t, e[:, None], 0.1, 0.02).tolist() == \
+        accuracy.pareto_front(t, e, 0.1, 0.02).tolist()
+
+
 def test_sweep_points_vary_one_knob_at_a_time():
     sweep = accuracy.sweep_for("sod")
     points = accuracy.sweep_points(sweep)
@@ -72,6 +86,7 @@ def test_quick_sweep_rows_and_plot(quick_sweeps, scene):
         assert row["metric"] in accuracy.METRIC_LABELS
         assert int(row["N"]) > 0
     assert sum(int(row["default"]) for row in rows) >= 1
+    assert all(row["on_front"] in ("0", "1") for row in rows if row["code"] == "galsph")
     png = out / f"accuracy_{scene}.png"
     import matplotlib.image
 

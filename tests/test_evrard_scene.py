@@ -115,11 +115,12 @@ def test_mass_profile_follows_r_squared(lattice_ic):
     np.testing.assert_allclose(shell_mass, np.diff(edges ** 2), rtol=0.05)
 
 
-def test_smoothing_length_guess_holds_48_neighbours_of_the_analytic_density(lattice_ic):
+def test_smoothing_length_guess_holds_the_run_neighbour_number_of_the_analytic_density(lattice_ic):
     p = lattice_ic.particles
     r = radii(p)
     kernel_mass = 4.0 * np.pi / 3.0 * p.SmoothingLength ** 3 * evrard.density(r)
-    np.testing.assert_allclose(kernel_mass / p.Masses, 48.0, rtol=1e-12)
+    np.testing.assert_allclose(kernel_mass / p.Masses, 32.0, rtol=1e-12)
+    assert evrard.recommended_parameters()["SPH"]["neighbours"] == 32
 
 
 def cubic_spline_density(positions, masses, h):
@@ -168,7 +169,9 @@ def test_parameter_layer_merges_and_sets_the_idealised_units(lattice_ic):
     assert np.isclose(8 * snapshots["delta_time"], 0.8)  # t = 0.8 is a snapshot
     assert merged["Statistics"]["delta_time"] == 0.01
     assert merged["SPH"]["kernel"] == "cubic_spline"
-    assert merged["SPH"]["neighbours"] is None  # the kernel's default
+    # chosen from the accuracy sweep (README "Accuracy against run time")
+    assert merged["SPH"]["neighbours"] == 32
+    assert merged["SPH"]["viscosity_switch"] == "cullen_dehnen"
     assert merged["SPH"]["gamma"] == pytest.approx(5.0 / 3.0)
     eps = merged["Gravity"]["softening_gas"]
     assert eps == pytest.approx(0.01 * (1e4 / lattice_ic.particles.n) ** (1 / 3))

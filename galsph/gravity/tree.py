@@ -424,7 +424,8 @@ def tree_gravity(tree, active, G, opening=None, theta=None, alpha=None, acc_old=
     G : float
         Gravitational constant.
     opening : {"geometric", "relative"}, optional
-        Opening criterion (default: ``Gravity:opening`` of :mod:`galsph.config`).
+        Opening criterion (default: ``Gravity:opening`` of :mod:`galsph.config` when
+        ``acc_old`` is given, else ``geometric``: a first step has no previous |a|).
     theta : float, optional
         Geometric opening angle (default ``Gravity:theta``).
     alpha : float, optional
@@ -445,7 +446,8 @@ def tree_gravity(tree, active, G, opening=None, theta=None, alpha=None, acc_old=
         ``particle_interactions`` and ``node_interactions`` (ints), ``groups`` (walks done).
     """
     defaults = PARAMETERS["Gravity"]
-    opening = defaults["opening"][0] if opening is None else opening
+    if opening is None:
+        opening = defaults["opening"][0] if acc_old is not None else "geometric"
     theta = defaults["theta"][0] if theta is None else float(theta)
     alpha = defaults["alpha"][0] if alpha is None else float(alpha)
     if opening not in OPENING_CRITERIA:

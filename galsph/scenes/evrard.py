@@ -49,8 +49,8 @@ rho, 0.2 < r < 0.7; ``tests/test_evrard_scene.py``): scatter 0.0007 dex for the 
 
 Gas state: u = 0.05 (``InternalEnergy``), at rest, gamma = 5/3. Initial ``SmoothingLength`` (the
 kernel support radius): the guess h = (3 N_ngb m / (4 pi rho(r)))^{1/3} from the analytic density
-with N_ngb = 48 (the cubic spline's default neighbour number, DESIGN §2.3); the first density
-pass of the run solves for h from there.
+with N_ngb = 32 (the recommended run's neighbour number, below); the first density pass of the
+run solves for h from there.
 
 Recommended run (``make_ic`` writes it into the parameter layer)
 ----------------------------------------------------------------
@@ -58,7 +58,15 @@ Recommended run (``make_ic`` writes it into the parameter layer)
   delta_time 0.1`` (so t = 0.8 is a snapshot); ``Statistics: delta_time 0.01``.
 - ``Gravity: softening_gas`` (Plummer-equivalent) eps = 0.01 (1e4 / N)^{1/3}: see
   :func:`recommended_softening`.
-- ``SPH: kernel cubic_spline, gamma 5/3`` (the neighbour number is left at its default).
+- ``SPH: kernel cubic_spline, gamma 5/3, neighbours 32, viscosity_switch cullen_dehnen``.
+  Chosen from the accuracy sweep (``galsph accuracy evrard``; README "Accuracy against run
+  time"): with GADGET-2's fixed alpha 0.8 and 48 neighbours the t = 0.8 profile was 0.095 dex
+  off at N = 1e4, and either a lower alpha (0.4: 0.062 dex) or 32 neighbours (0.082 dex) was
+  better at no extra cost. The infall is compressive but smooth, so a fixed alpha heats it
+  before the shock arrives; the Cullen & Dehnen switch (:mod:`galsph.sph.viscosity`) lets alpha
+  fall there and rise in the accretion shock. Fewer neighbours resolve the central cusp
+  better (its density falls as 1/r down to a few h); 24 neighbours are worse again (noise).
+  With both, 0.056 dex at the same cost. 32 is GADGET-2's usual DesNumNgb of 33 +- 1.
 
 Comparison (:func:`compare`, shared by ``scripts/evrard_compare.py`` and the slow test)
 ---------------------------------------------------------------------------------------
@@ -99,7 +107,7 @@ INTERNAL_ENERGY = 0.05
 """Initial specific internal energy in units of G M / R (Evrard 1988)."""
 DEFAULT_N_PARTICLES = 10_000
 PLACEMENTS = ("lattice", "random")
-GUESS_NEIGHBOURS = 48
+GUESS_NEIGHBOURS = 32
 """Neighbour number of the initial smoothing-length guess (the cubic spline's default)."""
 SOFTENING_AT_1E4 = 0.01
 """Plummer-equivalent gas softening at N = 1e4 (scaled as N^{-1/3})."""
@@ -249,7 +257,8 @@ def recommended_parameters(n_particles: int = DEFAULT_N_PARTICLES,
         "Snapshots": {"time_first": 0.0, "delta_time": SNAPSHOT_INTERVAL},
         "Statistics": {"delta_time": STATISTICS_INTERVAL},
         "Gravity": {"softening_gas": eps},
-        "SPH": {"kernel": "cubic_spline", "gamma": GAMMA},
+        "SPH": {"kernel": "cubic_spline", "gamma": GAMMA, "neighbours": GUESS_NEIGHBOURS,
+                "viscosity_switch": "cullen_dehnen"},
     })
     return layer
 
