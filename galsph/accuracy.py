@@ -101,6 +101,9 @@ class Sweep:
     front_per_size: bool = False
     """True where N is the problem (a Plummer sphere of N stars), not a resolution of one
     continuum solution: then each N has its own front."""
+    repeats: int = 3
+    """Round-off-perturbed repeats of the default run at each of ``knob_sizes``: their spread
+    is the measured noise of every error and of the wall time (:func:`measured_noise`)."""
 
 
 EVRARD_END = 0.8
@@ -210,6 +213,9 @@ def sweep_points(sweep: Sweep) -> list[dict]:
                 knobs = dict(defaults)
                 knobs[knob] = value
                 points.append({"size": size, "knobs": knobs, "default": False})
+        for seed in range(1, sweep.repeats + 1):
+            points.append({"size": size, "knobs": dict(defaults), "default": False,
+                           "repeat": seed})
     return points
 
 
@@ -235,14 +241,35 @@ def _scene_errors(sweep: Sweep, scene, outdir) -> dict:
     return errors
 
 
+PERTURBATION = 1e-12
+"""Relative size of the position perturbation of a repeat run (round-off level)."""
+
+
+def perturb_positions(made, seed: int, size: float = PERTURBATION) -> None:
+    """Move every particle of ``made`` by ``size`` times the extent of the set, in a random
+    direction (seeded), in place; positions in a periodic box are wrapped back into it."""
+    x = made.particles.Coordinates
+    rng = np.random.default_rng(seed)
+    x += size * float(np.ptp(x)) * rng.standard_normal(x.shape)
+    if made.box_size is not None:
+        x[:] = np.mod(x, np.broadcast_to(np.asarray(made.box_size, dtype=np.float64), (3,)))
+
+
 def run_point(sweep: Sweep, point: dict, workdir: Path) -> dict:
-    """Make the IC, run it with the point's parameters, time it, measure its errors."""
+    """Make the IC, run it with the point's parameters, time it, measure its errors.
+
+    A point with a ``"repeat"`` seed is the default run again with its IC perturbed at
+    round-off (:func:`perturb_positions`): row kind ``repeat``, kept out of the fronts.
+    """
     from galsph.io.snapshot import write_snapshot
     from galsph.scenes import scene_by_name
     from galsph.simulation import Simulation
 
     scene = scene_by_name(sweep.scene)
     made = scene.make_ic(**{sweep.size_option: point["size"]})
+    repeat = point.get("repeat")
+    if repeat is not None:
+        perturb_positions(made, seed=int(repeat))
     label = f"{point['size']}_" + "_".join(str(v) for v in point["knobs"].values())
     case = Path(tempfile.mkdtemp(prefix=f"{sweep.scene}_{label}_", dir=workdir))
     ic = case / "ic.hdf5"
@@ -258,6 +285,11 @@ def run_point(sweep: Sweep, point: dict, workdir: Path) -> dict:
         errors = {"energy_error": energy_error_max(case / "out")}
     else:
         errors = _scene_errors(sweep, scene, case / "out")
+    if repeat is not None:
+        return {"code": "galsph", "kind": "repeat", "N": int(made.particles.n),
+                sweep.size_option: point["size"], **point["knobs"],
+                "wallclock_s": float(sim.timers.elapsed), "steps": int(sim.step_count),
+                **errors, "default_parameters": 0, "default": 0, "repeat": int(repeat)}
     return {"code": "galsph", "kind": "run", "N": int(made.particles.n),
             sweep.size_option: point["size"], **point["knobs"],
             "wallclock_s": float(sim.timers.elapsed), "steps": int(sim.step_count),
@@ -398,9 +430,11 @@ def pareto_front(times, errors, time_noise: float = 0.0,
 
 
 TIME_NOISE = 0.10
-"""Run-to-run spread of wall times on a shared 2-core machine (measured 10-30 %)."""
+"""Smallest timing noise the fronts allow: run-to-run spread of wall times on a shared 2-core
+machine (measured 10-30 %); the sweep's repeats can only raise it."""
 ERROR_NOISE = 0.02
-"""Spread of the errors of runs that differ only by floating-point order (parallel sums)."""
+"""Smallest error noise the fronts allow (a measure without repeats, e.g. one force
+evaluation, is deterministic); the sweep's repeats can only raise it."""
 
 
 def _front_groups(rows: list[dict], metric: str, per_size: bool = False) -> list[list[dict]]:
@@ -418,15 +452,48 @@ def _front_groups(rows: list[dict], metric: str, per_size: bool = False) -> list
     return [g for g in groups if g]
 
 
-def add_front_columns(rows: list[dict], metrics, time_noise: float = TIME_NOISE,
-                      error_noise: float = ERROR_NOISE, per_size: bool = False) -> None:
+def measured_noise(rows: list[dict], metrics) -> dict:
+    """The relative spread of each measure, and of the wall time, over repeats of one run.
+
+    At each N that has ``repeat`` rows, the samples are the default run and its repeats (the
+    same parameters, the IC perturbed at round-off); the spread is (max - min) / median, and
+    the noise of a measure is its largest spread over N. Keys: the metrics and
+    ``wallclock_s``; a measure without repeats is absent. Gravitational collapse and N-body
+    runs are chaotic, so round-off grows into a real spread of, e.g., the energy error: two
+    runs closer than it are equal as far as the sweep can tell.
+    """
+    noise = {}
+    repeats = [r for r in rows if r["code"] == "galsph" and r["kind"] == "repeat"]
+    for n in sorted({r["N"] for r in repeats}):
+        samples = [r for r in rows if r["code"] == "galsph" and r["N"] == n and
+                   (r["kind"] == "repeat" or (r["kind"] == "run" and r["default_parameters"]))]
+        for measure in ("wallclock_s", *metrics):
+            values = np.array([r[measure] for r in samples if _finite(r.get(measure))])
+            if len(values) >= 2 and np.median(values) > 0:
+                spread = float((values.max() - values.min()) / np.median(values))
+                noise[measure] = max(noise.get(measure, 0.0), spread)
+    return noise
+
+
+def front_noise(rows: list[dict], metrics) -> tuple[float, dict]:
+    """The timing noise and the error noise of each metric the fronts use: the measured
+    spreads of :func:`measured_noise`, never below :data:`TIME_NOISE` and
+    :data:`ERROR_NOISE`."""
+    noise = measured_noise(rows, metrics)
+    time_noise = max(TIME_NOISE, noise.get("wallclock_s", 0.0))
+    return time_noise, {m: max(ERROR_NOISE, noise.get(m, 0.0)) for m in metrics}
+
+
+def add_front_columns(rows: list[dict], metrics, per_size: bool = False) -> None:
     """``on_front_<metric>`` (1/0) for every galsph row that has the metric, and ``on_front``
     (1/0) for the joint front over all the metrics a row has (:func:`joint_pareto_front`), in
-    place, over the groups of :func:`_front_groups`."""
+    place, over the groups of :func:`_front_groups`, within the noise of :func:`front_noise`."""
+    time_noise, error_noise = front_noise(rows, metrics)
     for metric in metrics:
         for members in _front_groups(rows, metric, per_size):
             front = pareto_front([r["wallclock_s"] for r in members],
-                                 [r[metric] for r in members], time_noise, error_noise)
+                                 [r[metric] for r in members], time_noise,
+                                 error_noise[metric])
             for row, flag in zip(members, front):
                 row[f"on_front_{metric}"] = int(flag)
     groups = {tuple(id(r) for r in g): g for m in metrics
@@ -435,7 +502,7 @@ def add_front_columns(rows: list[dict], metrics, time_noise: float = TIME_NOISE,
         mine = [m for m in metrics if all(_finite(r.get(m)) for r in members)]
         front = joint_pareto_front([r["wallclock_s"] for r in members],
                                    [[r[m] for m in mine] for r in members], time_noise,
-                                   error_noise)
+                                   [error_noise[m] for m in mine])
         for row, flag in zip(members, front):
             row["on_front"] = int(flag)
 
@@ -446,13 +513,15 @@ def joint_pareto_front(times, errors, time_noise: float = 0.0,
 
     ``errors`` is (points, metrics). Point j dominates point i when it is no slower and no
     worse in any metric, and better in one of them by more than its noise: faster by more than
-    ``time_noise`` or more accurate by more than ``error_noise`` (relative). With one metric this
+    ``time_noise`` or more accurate by more than ``error_noise`` (relative; one value, or one
+    per metric). With one metric this
     is :func:`pareto_front`. A scene with several error measures (the Evrard profile and its
     energy error) is judged on this front: a run that is faster and as accurate in the profile
     but conserves energy worse (a longer time step) is a trade, not a better choice.
     """
     times = np.asarray(times, dtype=np.float64)
     errors = np.asarray(errors, dtype=np.float64).reshape(len(times), -1)
+    error_noise = np.broadcast_to(np.asarray(error_noise, dtype=np.float64), errors.shape[1:])
     valid = np.isfinite(times) & np.all(np.isfinite(errors), axis=1)
     on_front = valid.copy()
     for i in np.flatnonzero(valid):
@@ -628,6 +697,8 @@ def run_sweep(scene: str, quick: bool = False, output_dir=".", progress=print) -
             rows.append(row)
             errors = ", ".join(f"{m} {row[m]:.3g}" for m in sweep.metrics if m in row)
             progress(f"[{k}/{len(points)}] {scene} N = {row['N']}: "
+                     + (f"repeat {point['repeat']} of the default, " if "repeat" in point
+                        else "")
                      + ", ".join(f"{key.split(':')[-1]} {value}"
                                  for key, value in point["knobs"].items())
                      + f": {row['wallclock_s']:.2f} s, {errors}")
@@ -638,7 +709,9 @@ def run_sweep(scene: str, quick: bool = False, output_dir=".", progress=print) -
     plot_sweep(rows, sweep, png_path)
     summary = {metric: defaults_on_front(rows, metric) for metric in sweep.metrics}
     summary["all measures together"] = defaults_on_front(rows, None)
+    time_noise, error_noise = front_noise(rows, sweep.metrics)
     return {"csv": csv_path, "png": png_path, "rows": rows, "defaults_on_front": summary,
+            "noise": {"wallclock_s": time_noise, **error_noise},
             "seconds": time.perf_counter() - begun, "warm_up_seconds": compile_seconds}
 
 

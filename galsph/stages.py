@@ -39,13 +39,20 @@ class GravityStage:
         """Accelerations (added to ``particles.Acceleration``) and potentials of the active set.
 
         ``acc_old`` is last step's |a| of the active particles (total acceleration, as GADGET-2
-        uses); the relative criterion needs it, so the very first computation (no previous
-        accelerations) uses the geometric criterion, as GADGET-2 does.
+        uses); the relative criterion needs it. Where it is missing (the first computation),
+        a geometric pass gives it and the relative pass is done with that, as GADGET-2 does on
+        its first step: so the first step's forces and potentials (and the energy every later
+        one is compared with) have the accuracy of all the others.
         """
         self.calls += 1
         with timers("gravity walk"):
-            opening = self.opening if np.all(acc_old > 0) else "geometric"
-            acc, pot, counts = tree_gravity(tree, active, self.G, opening=opening,
+            if self.opening == "relative" and not np.all(acc_old > 0):
+                first, _, first_counts = tree_gravity(tree, active, self.G,
+                                                      opening="geometric", theta=self.theta)
+                acc_old = np.sqrt(np.einsum("ij,ij->i", first, first))
+                for name, value in first_counts.items():
+                    timers.add_count(f"gravity {name}", value)
+            acc, pot, counts = tree_gravity(tree, active, self.G, opening=self.opening,
                                             theta=self.theta, alpha=self.alpha, acc_old=acc_old)
             particles.Acceleration[active] += acc
             particles.Potential[active] = pot

@@ -42,6 +42,35 @@ def test_joint_front_by_hand():
         accuracy.pareto_front(t, e, 0.1, 0.02).tolist()
 
 
+def test_noise_is_the_spread_of_the_repeats():
+    rows = [{"code": "galsph", "kind": "run", "N": 10, "default_parameters": 1,
+             "wallclock_s": 1.0, "e": 1.0},
+            {"code": "galsph", "kind": "repeat", "N": 10, "default_parameters": 0,
+             "wallclock_s": 1.3, "e": 1.5},
+            {"code": "galsph", "kind": "repeat", "N": 10, "default_parameters": 0,
+             "wallclock_s": 1.1, "e": 1.2},
+            {"code": "galsph", "kind": "run", "N": 10, "default_parameters": 0,
+             "wallclock_s": 0.1, "e": 9.0}]  # another knob: not a sample
+    noise = accuracy.measured_noise(rows, ["e"])
+    assert noise["wallclock_s"] == pytest.approx(0.3 / 1.1)
+    assert noise["e"] == pytest.approx(0.5 / 1.2)
+    time_noise, error_noise = accuracy.front_noise(rows, ["e", "f"])
+    assert time_noise == pytest.approx(0.3 / 1.1) and error_noise["f"] == accuracy.ERROR_NOISE
+
+
+def test_repeat_perturbs_at_round_off_inside_the_box():
+    from galsph.scenes import sod
+
+    made = sod.make_ic(resolution=8)
+    before = made.particles.Coordinates.copy()
+    accuracy.perturb_positions(made, seed=1)
+    moved = np.abs(made.particles.Coordinates - before)
+    moved = np.minimum(moved, np.abs(moved - np.asarray(made.box_size)))  # wrapped ones
+    assert 0 < moved.max() < 1e-10
+    assert np.all((made.particles.Coordinates >= 0) &
+                  (made.particles.Coordinates < np.asarray(made.box_size)))
+
+
 def test_sweep_points_vary_one_knob_at_a_time():
     sweep = accuracy.sweep_for("sod")
     points = accuracy.sweep_points(sweep)
@@ -49,7 +78,7 @@ def test_sweep_points_vary_one_knob_at_a_time():
     assert defaults["SPH:kernel"] == "wendland_c4"  # the tube scenes' kernel
     for point in points:
         changed = [k for k, v in point["knobs"].items() if v != defaults[k]]
-        assert len(changed) == (0 if point["default"] else 1)
+        assert len(changed) == (0 if point["default"] or "repeat" in point else 1)
     assert sum(p["default"] for p in points) == len(sweep.sizes)
 
 
@@ -86,7 +115,8 @@ def test_quick_sweep_rows_and_plot(quick_sweeps, scene):
         assert row["metric"] in accuracy.METRIC_LABELS
         assert int(row["N"]) > 0
     assert sum(int(row["default"]) for row in rows) >= 1
-    assert all(row["on_front"] in ("0", "1") for row in rows if row["code"] == "galsph")
+    assert all(row["on_front"] in ("0", "1") for row in rows
+               if row["code"] == "galsph" and row["kind"] != "repeat")
     png = out / f"accuracy_{scene}.png"
     import matplotlib.image
 
