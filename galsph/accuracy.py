@@ -25,11 +25,12 @@ Errors:
   error and the energy error).
 - ``plummer`` (gravity): the RMS relative force error of the tree against direct summation
   on a random subset of targets, against the time of one tree build + force computation
-  (median of 3), over the opening angle theta (geometric) and the force tolerance alpha
-  (relative criterion), with pytreegrav's curve over its theta on the same particles when it is
-  installed (``force_rms``); and the energy drift max |dE/E| of runs over ``RUN_CROSSINGS``
-  half-mass crossing times against their wall time, over alpha (or the geometric criterion),
-  the step accuracy eta and dt_max (``energy_error``).
+  (median of 3), as :func:`galsph.gravity.accelerations` does it, over the opening angle theta
+  (geometric) and the force tolerance alpha (relative criterion: a geometric pass at the
+  default theta for |a_old|, then the relative pass, both timed), with pytreegrav's curve over
+  its theta on the same particles when it is installed (``force_rms``); and the energy drift max |dE/E| of runs over ``RUN_CROSSINGS``
+  half-mass crossing times against their wall time, over theta (or the relative criterion
+  at alpha 0.005), the step accuracy eta and dt_max (``energy_error``).
 
 Wall times are those of :class:`galsph.timers.Timers` (the whole run, output included, the IC
 generation and the comparison not); a warm-up run first loads or compiles every numba kernel,
@@ -117,7 +118,7 @@ alone changes little; the sweep varies both."""
 SWEEPS = {
     "evrard": {
         False: Sweep("evrard", "n_particles", (2500, 5000, 10000, 20000), 10000,
-                     {"Gravity:alpha": (0.0025, 0.01), "Gravity:opening": ("geometric",),
+                     {"Gravity:theta": (0.4, 0.9), "Gravity:opening": ("relative",),
                       "SPH:CFL_condition": (0.075, 0.3), "SPH:neighbours": (24, 48),
                       "TimeIntegration:eta": (0.0125, 0.05),
                       "SPH:viscosity_switch": ("balsara",),
@@ -147,7 +148,7 @@ SWEEPS = {
     },
     "plummer": {
         False: Sweep("plummer", "n_particles", (3000, 10000), 10000,
-                     {"Gravity:alpha": (0.0025, 0.01), "Gravity:opening": ("geometric",),
+                     {"Gravity:theta": (0.4, 0.9), "Gravity:opening": ("relative",),
                       "TimeIntegration:eta": (0.0125, 0.05),
                       "TimeIntegration:dt_max": (PLUMMER_DT_MAX / 2, PLUMMER_DT_MAX * 4)},
                      (3000, 10000), ("force_rms", "energy_error"),
@@ -347,18 +348,16 @@ def force_points(sweep: Sweep, seed: int = 1) -> list[dict]:
         reference = direct_gravity(x, m, eps, 1.0, targets=targets)[0]
         everyone = np.arange(n)
 
-        # the relative criterion needs |a_old|: in a run it is last step's; here a geometric
-        # pass (not timed) gives it, as galsph.gravity.accelerations does
-        first = tree_gravity(build_tree(x, m, eps, leaf_size=int(defaults["leaf_size"])),
-                             everyone, 1.0, opening="geometric", theta=defaults["theta"])[0]
-        acc_old = np.sqrt(np.einsum("ij,ij->i", first, first))
-
+        # the relative criterion needs |a_old|: a geometric pass gives it, timed with the
+        # relative pass, as galsph.gravity.accelerations does it (in a run it is last step's,
+        # free; the runs' energy drift judges that use)
         def galsph_forces(opening, theta, alpha):
             tree = build_tree(x, m, eps, leaf_size=int(defaults["leaf_size"]))
+            first = tree_gravity(tree, everyone, 1.0, opening="geometric", theta=theta)[0]
             if opening == "geometric":
-                return tree_gravity(tree, everyone, 1.0, opening="geometric", theta=theta)[0]
+                return first
             return tree_gravity(tree, everyone, 1.0, opening="relative", alpha=alpha,
-                                acc_old=acc_old)[0]
+                                acc_old=np.sqrt(np.einsum("ij,ij->i", first, first)))[0]
 
         galsph_forces("geometric", 0.6, 0.0)  # warm-up: load or compile the kernels
         settings = [("geometric", theta, defaults["alpha"]) for theta in spec["theta"]]
@@ -408,25 +407,12 @@ def _pytreegrav_points(x, m, eps, targets, reference, spec, n) -> list[dict]:
 
 def pareto_front(times, errors, time_noise: float = 0.0,
                  error_noise: float = 0.0) -> np.ndarray:
-    """Boolean mask of the points on the Pareto front of (time, error), both minimised.
-
-    Point j dominates point i when it is faster by more than the timing noise and no less
-    accurate (``t_j < (1 - time_noise) t_i`` and ``e_j <= e_i``), or no slower and more accurate
-    by more than the error noise (``t_j <= t_i`` and ``e_j < (1 - error_noise) e_i``). With both
-    noises 0 this is the usual strict front. The sweeps flag their points with
-    :data:`TIME_NOISE` and :data:`ERROR_NOISE`, so a run that differs from another only by the
-    machine's timing jitter is not called off the front.
+    """Boolean mask of the points on the Pareto front of (time, error), both minimised: the
+    one-measure case of :func:`joint_pareto_front` (whose docstring defines dominance within
+    the noise). With both noises 0 this is the usual strict front.
     """
-    times = np.asarray(times, dtype=np.float64)
     errors = np.asarray(errors, dtype=np.float64)
-    valid = np.isfinite(times) & np.isfinite(errors)
-    on_front = valid.copy()
-    for i in np.flatnonzero(valid):
-        faster = (times < (1.0 - time_noise) * times[i]) & (errors <= errors[i])
-        better = (times <= times[i]) & (errors < (1.0 - error_noise) * errors[i])
-        if np.any((faster | better) & valid):
-            on_front[i] = False
-    return on_front
+    return joint_pareto_front(times, errors[:, None], time_noise, error_noise)
 
 
 TIME_NOISE = 0.10
@@ -511,13 +497,15 @@ def joint_pareto_front(times, errors, time_noise: float = 0.0,
                        error_noise: float = 0.0) -> np.ndarray:
     """Boolean mask of the points on the Pareto front of (time, every error), all minimised.
 
-    ``errors`` is (points, metrics). Point j dominates point i when it is no slower and no
-    worse in any metric, and better in one of them by more than its noise: faster by more than
-    ``time_noise`` or more accurate by more than ``error_noise`` (relative; one value, or one
-    per metric). With one metric this
-    is :func:`pareto_front`. A scene with several error measures (the Evrard profile and its
-    energy error) is judged on this front: a run that is faster and as accurate in the profile
-    but conserves energy worse (a longer time step) is a trade, not a better choice.
+    ``errors`` is (points, metrics). Point j dominates point i when it is as good as i within
+    the noise in time and in every metric (``t_j <= (1 + time_noise) t_i``,
+    ``e_j <= (1 + error_noise) e_i``) and better than i beyond the noise in one of them
+    (``t_j < (1 - time_noise) t_i`` or ``e_j < (1 - error_noise) e_i``); ``error_noise`` is one
+    value or one per metric. Within the noise counts as no worse: a run 5 % slower on a machine
+    whose timings scatter by 10 % and 30 % more accurate beats the other. With both noises 0
+    this is the usual strict front. A scene with several error measures (the Evrard profile
+    and its energy error) is judged on this front: a run that is faster and as accurate in the
+    profile but conserves energy worse (a longer time step) is a trade, not a better choice.
     """
     times = np.asarray(times, dtype=np.float64)
     errors = np.asarray(errors, dtype=np.float64).reshape(len(times), -1)
@@ -525,10 +513,11 @@ def joint_pareto_front(times, errors, time_noise: float = 0.0,
     valid = np.isfinite(times) & np.all(np.isfinite(errors), axis=1)
     on_front = valid.copy()
     for i in np.flatnonzero(valid):
-        no_worse = (times <= times[i]) & np.all(errors <= errors[i], axis=1)
+        as_good = (times <= (1.0 + time_noise) * times[i]) & \
+            np.all(errors <= (1.0 + error_noise) * errors[i], axis=1)
         better = (times < (1.0 - time_noise) * times[i]) | \
             np.any(errors < (1.0 - error_noise) * errors[i], axis=1)
-        if np.any(no_worse & better & valid):
+        if np.any(as_good & better & valid):
             on_front[i] = False
     return on_front
 

@@ -54,18 +54,14 @@ PARAMETERS = {
         "cleanup_velocity_factors": (0, "0/1", "IC velocities carry sqrt(a): divide it out"),
     },
     "Gravity": {
-        # relative, as GADGET-2's default (TypeOfOpeningCriterion 1): the accuracy sweep
-        # (galsph accuracy plummer) finds alpha 0.005 both faster and more accurate than
-        # theta 0.6 at N = 1e4 and 1e5. A run's first force computation has no |a_old| and uses
-        # theta. Measured on a 1e4 Plummer sphere against direct summation
-        # (tests/test_gravity.py, galsph's group walk + quadrupole): theta 0.6 -> RMS |da|/|a|
-        # ~5.7e-4, 99th pct ~2.0e-3; alpha 0.005 (with exact |a_old|) -> RMS ~3.1e-4, 99th pct
-        # ~7.8e-4.
-        "opening": ("relative", "-", "opening criterion: relative (G M l^2 / d^4 < alpha "
-                                     "|a_old|, GADGET-2; theta on the first step) or geometric "
-                                     "(l/d < theta)"),
-        "theta": (0.6, "-", "geometric opening angle (opening geometric, and every run's first "
-                            "force computation)"),
+        "opening": ("geometric", "-", "opening criterion: geometric (l/d < theta) or relative "
+                                      "(G M l^2 / d^4 < alpha |a_old|, GADGET-2)"),
+        # Defaults measured on a 1e4 Plummer sphere against direct summation (tests/test_gravity.py,
+        # galsph's group walk + quadrupole): theta 0.6 -> RMS |da|/|a| ~5.7e-4, 99th pct ~2.0e-3;
+        # alpha 0.005 (with exact |a_old|) -> RMS ~3.1e-4, 99th pct ~7.8e-4. Geometric stays the
+        # default: in runs (galsph accuracy plummer) theta 0.6 drifts 2-4x less in energy than
+        # alpha 0.005 at the same cost, though one relative step, given |a_old|, is cheaper.
+        "theta": (0.6, "-", "geometric opening angle"),
         "alpha": (0.005, "-", "relative criterion force tolerance (GADGET's ErrTolForceAcc)"),
         "softening_gas": (None, "length", "Plummer-equivalent softening of gas; "
                                           "default: the IC's per-particle value"),

@@ -8,10 +8,8 @@ A thin, validated front: bad input becomes a ``ValueError`` naming the argument 
 bad particle; dtypes are coerced once; then the tree is built and walked (or direct summation
 is done) by the numba kernels of :mod:`galsph.gravity.tree` / :mod:`galsph.gravity.direct`.
 
-For ``opening="relative"`` (the default, as in runs) a geometric pass gives the accelerations
-the relative criterion needs, then a relative pass gives the result (as GADGET-2 does on its
-first step). A call that gives ``theta`` and neither ``opening`` nor ``alpha`` uses the
-geometric criterion at that theta, as pytreegrav's ``theta`` does.
+For ``opening="relative"`` a geometric pass gives the accelerations the relative criterion
+needs, then a relative pass gives the result (as GADGET-2 does on its first step).
 
 References
 ----------
@@ -81,9 +79,7 @@ def _resolve_accuracy(accuracy):
         raise ValueError(f"unknown accuracy keyword(s) {', '.join(unknown)}; options: "
                          f"{', '.join(ACCURACY_KEYWORDS)}")
     defaults = PARAMETERS["Gravity"]
-    # a call that gives theta alone asks for the geometric criterion (as pytreegrav's theta)
-    opening = accuracy.get("opening", "geometric" if "theta" in accuracy and "alpha" not in
-                           accuracy else defaults["opening"][0])
+    opening = accuracy.get("opening", defaults["opening"][0])
     theta = float(accuracy.get("theta", defaults["theta"][0]))
     alpha = float(accuracy.get("alpha", defaults["alpha"][0]))
     leaf_size = int(accuracy.get("leaf_size", defaults["leaf_size"][0]))

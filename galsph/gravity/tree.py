@@ -424,8 +424,7 @@ def tree_gravity(tree, active, G, opening=None, theta=None, alpha=None, acc_old=
     G : float
         Gravitational constant.
     opening : {"geometric", "relative"}, optional
-        Opening criterion (default: ``Gravity:opening`` of :mod:`galsph.config` when
-        ``acc_old`` is given, else ``geometric``: a first step has no previous |a|).
+        Opening criterion (default: ``Gravity:opening`` of :mod:`galsph.config`).
     theta : float, optional
         Geometric opening angle (default ``Gravity:theta``).
     alpha : float, optional
@@ -446,8 +445,7 @@ def tree_gravity(tree, active, G, opening=None, theta=None, alpha=None, acc_old=
         ``particle_interactions`` and ``node_interactions`` (ints), ``groups`` (walks done).
     """
     defaults = PARAMETERS["Gravity"]
-    if opening is None:
-        opening = defaults["opening"][0] if acc_old is not None else "geometric"
+    opening = defaults["opening"][0] if opening is None else opening
     theta = defaults["theta"][0] if theta is None else float(theta)
     alpha = defaults["alpha"][0] if alpha is None else float(alpha)
     if opening not in OPENING_CRITERIA:
