@@ -39,6 +39,11 @@ The machine's noise is part of each point (a shared 2-core machine varies by 10-
 point off the front by less than that is within noise, and :func:`pareto_front` takes the
 timing and error noise into account when it flags points (``on_front_<metric>`` columns).
 
+The default run is repeated (``Sweep.repeats``, 3 times at each size with knobs) with its IC
+moved at round-off: the spread of the four runs is the measured noise of each measure and of
+the wall time (:func:`measured_noise`), within which the fronts call two runs equal, and their
+medians are the default's point (:func:`pool_repeats`).
+
 Which front judges the defaults: where a scene has several error measures, the joint front of
 all of them (:func:`joint_pareto_front`, column ``on_front``). A longer time step gives the
 Evrard profile as accurately in less time but conserves energy worse: on the profile's own
@@ -107,6 +112,18 @@ class Sweep:
     is the measured noise of every error and of the wall time (:func:`measured_noise`)."""
 
 
+@dataclass(frozen=True)
+class Scaled:
+    """A knob value given relative to the default at each size (``Scaled(0.75)``: 0.75 times
+    it, rounded where the default is an integer), for a default that changes with N."""
+
+    factor: float
+
+    def of(self, default):
+        value = self.factor * default
+        return int(round(value)) if isinstance(default, (int, np.integer)) else value
+
+
 EVRARD_END = 0.8
 """The Evrard runs stop at the comparison time of the 1D reference's profiles."""
 RUN_CROSSINGS = 5.0
@@ -119,7 +136,7 @@ SWEEPS = {
     "evrard": {
         False: Sweep("evrard", "n_particles", (2500, 5000, 10000, 20000), 10000,
                      {"Gravity:theta": (0.4, 0.9), "Gravity:opening": ("relative",),
-                      "SPH:CFL_condition": (0.075, 0.3), "SPH:neighbours": (24, 48),
+                      "SPH:CFL_condition": (0.075, 0.3), "SPH:neighbours": (Scaled(0.75), Scaled(1.5)),
                       "TimeIntegration:eta": (0.0125, 0.05),
                       "SPH:viscosity_switch": ("balsara",),
                       "SPH:viscosity_alpha_max": (1.0, 4.0)},
@@ -177,16 +194,17 @@ def sweep_for(scene: str, quick: bool = False) -> Sweep:
 
 # --- the points of a sweep ---------------------------------------------------------------
 
-def default_values(sweep: Sweep) -> dict:
-    """The default of every knob: the scene's recommended parameters over galsph's defaults
+def default_values(sweep: Sweep, size=None) -> dict:
+    """The default of every knob at ``size`` (default: the sweep's default size): the IC's
+    parameter layer, as the scene makes it at that size, over galsph's defaults
     (``SPH:neighbours`` None resolves to the kernel's own number)."""
     from galsph.scenes import scene_by_name
     from galsph.sph.kernels import kernel_by_name
 
     scene = scene_by_name(sweep.scene)
     parameters = default_parameters()
-    made_layer = scene.recommended_parameters() if hasattr(scene, "recommended_parameters") \
-        else {}
+    size = sweep.default_size if size is None else size
+    made_layer = scene.make_ic(**{sweep.size_option: size}).parameters
     for section, values in made_layer.items():
         parameters.setdefault(section, {}).update(values)
     values = {}
@@ -195,20 +213,25 @@ def default_values(sweep: Sweep) -> dict:
         value = parameters[section][key]
         if knob == "SPH:neighbours" and value is None:
             value = kernel_by_name(parameters["SPH"]["kernel"]).default_neighbours
+        if knob == "SPH:neighbours":
+            value = int(value)
         values[knob] = value
     return values
 
 
 def sweep_points(sweep: Sweep) -> list[dict]:
-    """Every run of the sweep: ``{"size": s, "knobs": {knob: value}, "default": bool}``."""
-    defaults = default_values(sweep)
+    """Every run of the sweep: ``{"size": s, "knobs": {knob: value}, "default": bool}`` (and
+    ``"repeat": seed`` for the repeats of the default)."""
     points = []
     for size in sweep.sizes:
+        defaults = default_values(sweep, size)
         points.append({"size": size, "knobs": dict(defaults), "default": True})
         if size not in sweep.knob_sizes:
             continue
         for knob, alternatives in sweep.knobs.items():
             for value in alternatives:
+                if isinstance(value, Scaled):
+                    value = value.of(defaults[knob])
                 if value == defaults[knob]:
                     continue
                 knobs = dict(defaults)
@@ -454,11 +477,37 @@ def measured_noise(rows: list[dict], metrics) -> dict:
         samples = [r for r in rows if r["code"] == "galsph" and r["N"] == n and
                    (r["kind"] == "repeat" or (r["kind"] == "run" and r["default_parameters"]))]
         for measure in ("wallclock_s", *metrics):
-            values = np.array([r[measure] for r in samples if _finite(r.get(measure))])
+            values = np.array([_own(r, measure) for r in samples
+                               if _finite(_own(r, measure))])
             if len(values) >= 2 and np.median(values) > 0:
                 spread = float((values.max() - values.min()) / np.median(values))
                 noise[measure] = max(noise.get(measure, 0.0), spread)
     return noise
+
+
+def _own(row: dict, measure: str):
+    """A run's own value of ``measure`` (before :func:`pool_repeats` replaced it by a median)."""
+    single = row.get(f"{measure}_single")
+    return single if _finite(single) else row.get(measure)
+
+
+def pool_repeats(rows: list[dict], metrics) -> None:
+    """The default run's wall time and measures become the medians over it and its repeats
+    (in place; its own values are kept as ``<measure>_single``). The first run at a size is the
+    default, and it runs measurably slower than the same run repeated (10-20 % in the Plummer
+    sweep: new array sizes, cold caches), so one sample would put the default behind the knobs
+    it is compared with; the median of four is the better estimate of the same run."""
+    for n in sorted({r["N"] for r in rows if r["code"] == "galsph" and r["kind"] == "repeat"}):
+        repeats = [r for r in rows if r["code"] == "galsph" and r["kind"] == "repeat"
+                   and r["N"] == n]
+        for default in (r for r in rows if r["code"] == "galsph" and r["kind"] == "run"
+                        and r["N"] == n and r["default_parameters"]):
+            for measure in ("wallclock_s", *metrics):
+                own = _own(default, measure)
+                values = [v for v in [own] + [r.get(measure) for r in repeats] if _finite(v)]
+                if _finite(own) and len(values) >= 2:
+                    default[f"{measure}_single"] = own
+                    default[measure] = float(np.median(values))
 
 
 def front_noise(rows: list[dict], metrics) -> tuple[float, dict]:
@@ -579,8 +628,9 @@ METRIC_LABELS = {
 def plot_sweep(rows: list[dict], sweep: Sweep, path: Path) -> None:
     """Error against wall time, one panel per metric: the points (colour: N; squares: the
     geometric opening angle, diamonds: the relative criterion), the Pareto front of each group
-    of :func:`_front_groups`, the default parameters (open stars; the default run filled),
-    pytreegrav's curve over theta where present."""
+    of :func:`_front_groups`, the default parameters (open stars; the default run filled), the
+    repeats of the default (grey crosses: the noise), pytreegrav's curve over theta where
+    present."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -617,6 +667,11 @@ def plot_sweep(rows: list[dict], sweep: Sweep, path: Path) -> None:
                          edgecolor="crimson", lw=1.2, label="default parameters", zorder=4)
             axis.scatter(t[main], e[main], s=240, marker="*", color="crimson",
                          label="default run", zorder=5)
+        repeats = [r for r in rows if r["kind"] == "repeat" and _finite(r.get(metric))]
+        if repeats:
+            axis.scatter([r["wallclock_s"] for r in repeats], [r[metric] for r in repeats],
+                         s=30, marker="x", color="0.45", lw=0.9, zorder=4,
+                         label="default repeated, IC moved at round-off (the noise)")
         others = [r for r in rows if r["code"] == "pytreegrav" and _finite(r.get(metric))]
         for n in sorted({r["N"] for r in others}):
             mine = sorted((r for r in others if r["N"] == n),
@@ -646,6 +701,7 @@ def replot(csv_path, scene: str, quick: bool = False) -> None:
     """Recompute the front columns of an existing ``accuracy_SCENE.csv`` and redraw its plot."""
     sweep = sweep_for(scene, quick)
     rows = read_csv(csv_path)
+    pool_repeats(rows, sweep.metrics)
     add_front_columns(rows, sweep.metrics, per_size=sweep.front_per_size)
     write_csv(rows, Path(csv_path), sweep.metrics)
     plot_sweep(rows, sweep, Path(csv_path).with_suffix(".png"))
@@ -691,6 +747,7 @@ def run_sweep(scene: str, quick: bool = False, output_dir=".", progress=print) -
                      + ", ".join(f"{key.split(':')[-1]} {value}"
                                  for key, value in point["knobs"].items())
                      + f": {row['wallclock_s']:.2f} s, {errors}")
+    pool_repeats(rows, sweep.metrics)
     add_front_columns(rows, sweep.metrics, per_size=sweep.front_per_size)
     csv_path = output_dir / f"accuracy_{scene}.csv"
     png_path = output_dir / f"accuracy_{scene}.png"

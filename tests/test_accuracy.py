@@ -58,6 +58,21 @@ def test_noise_is_the_spread_of_the_repeats():
     assert time_noise == pytest.approx(0.3 / 1.1) and error_noise["f"] == accuracy.ERROR_NOISE
 
 
+def test_default_point_is_the_median_of_its_runs():
+    rows = [{"code": "galsph", "kind": "run", "N": 10, "default_parameters": 1,
+             "wallclock_s": 1.4, "e": 1.0},
+            {"code": "galsph", "kind": "run", "N": 10, "default_parameters": 0,
+             "wallclock_s": 1.2, "e": 1.0}]
+    rows += [{"code": "galsph", "kind": "repeat", "N": 10, "default_parameters": 0,
+              "wallclock_s": t, "e": 1.0} for t in (1.0, 1.1, 1.0)]
+    accuracy.pool_repeats(rows, ["e"])
+    assert rows[0]["wallclock_s"] == pytest.approx(1.05) and rows[0]["wallclock_s_single"] == 1.4
+    assert rows[1]["wallclock_s"] == 1.2  # another knob keeps its own
+    accuracy.pool_repeats(rows, ["e"])  # idempotent (replot)
+    assert rows[0]["wallclock_s"] == pytest.approx(1.05)
+    assert accuracy.measured_noise(rows, ["e"])["wallclock_s"] == pytest.approx(0.4 / 1.05)
+
+
 def test_repeat_perturbs_at_round_off_inside_the_box():
     from galsph.scenes import sod
 

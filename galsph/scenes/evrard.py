@@ -49,8 +49,8 @@ rho, 0.2 < r < 0.7; ``tests/test_evrard_scene.py``): scatter 0.0007 dex for the 
 
 Gas state: u = 0.05 (``InternalEnergy``), at rest, gamma = 5/3. Initial ``SmoothingLength`` (the
 kernel support radius): the guess h = (3 N_ngb m / (4 pi rho(r)))^{1/3} from the analytic density
-with N_ngb = 32 (the recommended run's neighbour number, below); the first density pass of the
-run solves for h from there.
+with the recommended run's neighbour number (below); the first density pass of the run solves
+for h from there.
 
 Recommended run (``make_ic`` writes it into the parameter layer)
 ----------------------------------------------------------------
@@ -58,15 +58,19 @@ Recommended run (``make_ic`` writes it into the parameter layer)
   delta_time 0.1`` (so t = 0.8 is a snapshot); ``Statistics: delta_time 0.01``.
 - ``Gravity: softening_gas`` (Plummer-equivalent) eps = 0.01 (1e4 / N)^{1/3}: see
   :func:`recommended_softening`.
-- ``SPH: kernel cubic_spline, gamma 5/3, neighbours 32, viscosity_switch cullen_dehnen``.
-  Chosen from the accuracy sweep (``galsph accuracy evrard``; README "Accuracy against run
-  time"): with GADGET-2's fixed alpha 0.8 and 48 neighbours the t = 0.8 profile was 0.095 dex
-  off at N = 1e4, and either a lower alpha (0.4: 0.062 dex) or 32 neighbours (0.082 dex) was
-  better at no extra cost. The infall is compressive but smooth, so a fixed alpha heats it
-  before the shock arrives; the Cullen & Dehnen switch (:mod:`galsph.sph.viscosity`) lets alpha
-  fall there and rise in the accretion shock. Fewer neighbours resolve the central cusp
-  better (its density falls as 1/r down to a few h); 24 neighbours are worse again (noise).
-  With both, 0.056 dex at the same cost. 32 is GADGET-2's usual DesNumNgb of 33 +- 1.
+- ``SPH: kernel cubic_spline, gamma 5/3, viscosity_switch cullen_dehnen``, and ``neighbours``
+  32 (24 below 4000 particles: :func:`recommended_neighbours`). Chosen from the accuracy sweep
+  (``galsph accuracy evrard``; README "Accuracy against run time"): with GADGET-2's fixed alpha
+  0.8 and 48 neighbours the t = 0.8 profile was 0.095 dex off at N = 1e4, and either a lower
+  alpha (0.4: 0.062 dex) or 32 neighbours (0.082 dex) was better at no extra cost. The infall
+  is compressive but smooth, so a fixed alpha heats it before the shock arrives; the Cullen &
+  Dehnen switch (:mod:`galsph.sph.viscosity`) lets alpha fall there and rise in the accretion
+  shock. Fewer neighbours resolve the central cusp better (its density falls as 1/r down to a
+  few h) at more noise; the best number grows with N, as Zhu, Hernquist & Li (2015, ApJ 800,
+  6) predict (N_ngb ~ N^(1/2) for convergence): measured, 24 beats 32 at N = 2500 (0.080
+  against 0.085 dex), 32 beats 24 and 48 at 5e3 and 1e4, and 48 is more accurate but slower
+  at 2e4. With the switch and 32 neighbours, 0.056 dex at N = 1e4 for the same cost. 32 is
+  GADGET-2's usual DesNumNgb of 33 +- 1.
 
 Comparison (:func:`compare`, shared by ``scripts/evrard_compare.py`` and the slow test)
 ---------------------------------------------------------------------------------------
@@ -107,7 +111,15 @@ INTERNAL_ENERGY = 0.05
 """Initial specific internal energy in units of G M / R (Evrard 1988)."""
 DEFAULT_N_PARTICLES = 10_000
 PLACEMENTS = ("lattice", "random")
-GUESS_NEIGHBOURS = 32
+SMALL_N = 4000
+"""Below this many particles the recommended run uses 24 neighbours, above it 32
+(:func:`recommended_neighbours`)."""
+
+
+def recommended_neighbours(n_particles: int) -> int:
+    """The neighbour number of the recommended run: 24 below :data:`SMALL_N` particles, 32
+    above (module docstring: chosen from the accuracy sweep)."""
+    return 24 if int(n_particles) < SMALL_N else 32
 """Neighbour number of the initial smoothing-length guess (the cubic spline's default)."""
 SOFTENING_AT_1E4 = 0.01
 """Plummer-equivalent gas softening at N = 1e4 (scaled as N^{-1/3})."""
@@ -162,7 +174,7 @@ def free_fall_time() -> float:
     return float(np.sqrt(3.0 * np.pi / (32.0 * mean_density)))
 
 
-def smoothing_length_guess(r, particle_mass: float, neighbours: int = GUESS_NEIGHBOURS):
+def smoothing_length_guess(r, particle_mass: float, neighbours: int = 32):
     """Kernel support radius holding ``neighbours`` particles at the analytic density.
 
     h = (3 N_ngb m / (4 pi rho(r)))^{1/3} = (3/2 N_ngb m r)^{1/3} for rho = 1 / (2 pi r)
@@ -257,7 +269,8 @@ def recommended_parameters(n_particles: int = DEFAULT_N_PARTICLES,
         "Snapshots": {"time_first": 0.0, "delta_time": SNAPSHOT_INTERVAL},
         "Statistics": {"delta_time": STATISTICS_INTERVAL},
         "Gravity": {"softening_gas": eps},
-        "SPH": {"kernel": "cubic_spline", "gamma": GAMMA, "neighbours": GUESS_NEIGHBOURS,
+        "SPH": {"kernel": "cubic_spline", "gamma": GAMMA,
+                "neighbours": recommended_neighbours(n_particles),
                 "viscosity_switch": "cullen_dehnen"},
     })
     return layer
@@ -316,7 +329,8 @@ def make_ic(*, n_particles: int = DEFAULT_N_PARTICLES, placement: str = "lattice
     particles = Particles.from_arrays(positions, np.zeros_like(positions), mass,
                                       part_type=np.full(n, GAS, np.int8), softening=eps,
                                       InternalEnergy=INTERNAL_ENERGY,
-                                      SmoothingLength=smoothing_length_guess(radius, mass))
+                                      SmoothingLength=smoothing_length_guess(
+                                          radius, mass, recommended_neighbours(n)))
     return SceneIC(particles=particles, units=DIMENSIONLESS_UNITS,
                    parameters=recommended_parameters(n, eps))
 
