@@ -39,8 +39,8 @@ The machine's noise is part of each point (a shared 2-core machine varies by 10-
 point off the front by less than that is within noise, and :func:`pareto_front` takes the
 timing and error noise into account when it flags points (``on_front_<metric>`` columns).
 
-The default run is repeated (``Sweep.repeats``, 3 times at each size with knobs) with its IC
-moved at round-off: the spread of the four runs is the measured noise of each measure and of
+The default run is repeated (``Sweep.repeats``, 3 times at each size with knobs, spread
+through that size's runs) with its IC moved by 1e-6 of its extent (:data:`PERTURBATION`): the spread of the four runs is the measured noise of each measure and of
 the wall time (:func:`measured_noise`), within which the fronts call two runs equal, and their
 medians are the default's point (:func:`pool_repeats`).
 
@@ -228,6 +228,7 @@ def sweep_points(sweep: Sweep) -> list[dict]:
         points.append({"size": size, "knobs": dict(defaults), "default": True})
         if size not in sweep.knob_sizes:
             continue
+        varied = []
         for knob, alternatives in sweep.knobs.items():
             for value in alternatives:
                 if isinstance(value, Scaled):
@@ -236,10 +237,14 @@ def sweep_points(sweep: Sweep) -> list[dict]:
                     continue
                 knobs = dict(defaults)
                 knobs[knob] = value
-                points.append({"size": size, "knobs": knobs, "default": False})
+                varied.append({"size": size, "knobs": knobs, "default": False})
+        # the repeats are spread through the size's runs, so that their median samples the
+        # machine's speed over the same stretch of time as the runs it is compared with
         for seed in range(1, sweep.repeats + 1):
-            points.append({"size": size, "knobs": dict(defaults), "default": False,
-                           "repeat": seed})
+            at = round(seed * len(varied) / sweep.repeats) + seed - 1
+            varied.insert(at, {"size": size, "knobs": dict(defaults), "default": False,
+                               "repeat": seed})
+        points += varied
     return points
 
 
@@ -265,8 +270,11 @@ def _scene_errors(sweep: Sweep, scene, outdir) -> dict:
     return errors
 
 
-PERTURBATION = 1e-12
-"""Relative size of the position perturbation of a repeat run (round-off level)."""
+PERTURBATION = 1e-6
+"""Relative size of the position perturbation of a repeat run: 1e-6 of the particles' extent
+(1e-4 of the mean spacing at N = 1e4), far below any scale the runs resolve, so the repeat
+is the same problem; round-off (1e-12) does not grow into a spread within the sweeps' short
+runs, while the trajectories do respond to changes of this size, as to any knob."""
 
 
 def perturb_positions(made, seed: int, size: float = PERTURBATION) -> None:
@@ -282,8 +290,9 @@ def perturb_positions(made, seed: int, size: float = PERTURBATION) -> None:
 def run_point(sweep: Sweep, point: dict, workdir: Path) -> dict:
     """Make the IC, run it with the point's parameters, time it, measure its errors.
 
-    A point with a ``"repeat"`` seed is the default run again with its IC perturbed at
-    round-off (:func:`perturb_positions`): row kind ``repeat``, kept out of the fronts.
+    A point with a ``"repeat"`` seed is the default run again with its IC perturbed by
+    :data:`PERTURBATION` (:func:`perturb_positions`): row kind ``repeat``, kept out of the
+    fronts.
     """
     from galsph.io.snapshot import write_snapshot
     from galsph.scenes import scene_by_name
@@ -465,10 +474,11 @@ def measured_noise(rows: list[dict], metrics) -> dict:
     """The relative spread of each measure, and of the wall time, over repeats of one run.
 
     At each N that has ``repeat`` rows, the samples are the default run and its repeats (the
-    same parameters, the IC perturbed at round-off); the spread is (max - min) / median, and
+    same parameters, the IC perturbed by :data:`PERTURBATION`); the spread is
+    (max - min) / median, and
     the noise of a measure is its largest spread over N. Keys: the metrics and
     ``wallclock_s``; a measure without repeats is absent. Gravitational collapse and N-body
-    runs are chaotic, so round-off grows into a real spread of, e.g., the energy error: two
+    runs are chaotic, so a tiny change grows into a real spread of, e.g., the energy error: two
     runs closer than it are equal as far as the sweep can tell.
     """
     noise = {}
@@ -671,7 +681,7 @@ def plot_sweep(rows: list[dict], sweep: Sweep, path: Path) -> None:
         if repeats:
             axis.scatter([r["wallclock_s"] for r in repeats], [r[metric] for r in repeats],
                          s=30, marker="x", color="0.45", lw=0.9, zorder=4,
-                         label="default repeated, IC moved at round-off (the noise)")
+                         label="default repeated, IC moved by 1e-6 (the noise)")
         others = [r for r in rows if r["code"] == "pytreegrav" and _finite(r.get(metric))]
         for n in sorted({r["N"] for r in others}):
             mine = sorted((r for r in others if r["N"] == n),

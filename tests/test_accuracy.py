@@ -73,7 +73,7 @@ def test_default_point_is_the_median_of_its_runs():
     assert accuracy.measured_noise(rows, ["e"])["wallclock_s"] == pytest.approx(0.4 / 1.05)
 
 
-def test_repeat_perturbs_at_round_off_inside_the_box():
+def test_repeat_perturbs_far_below_the_spacing_inside_the_box():
     from galsph.scenes import sod
 
     made = sod.make_ic(resolution=8)
@@ -81,7 +81,8 @@ def test_repeat_perturbs_at_round_off_inside_the_box():
     accuracy.perturb_positions(made, seed=1)
     moved = np.abs(made.particles.Coordinates - before)
     moved = np.minimum(moved, np.abs(moved - np.asarray(made.box_size)))  # wrapped ones
-    assert 0 < moved.max() < 1e-10
+    spacing = float(np.ptp(before)) / 8
+    assert 0 < moved.max() < 1e-4 * spacing
     assert np.all((made.particles.Coordinates >= 0) &
                   (made.particles.Coordinates < np.asarray(made.box_size)))
 
@@ -95,6 +96,10 @@ def test_sweep_points_vary_one_knob_at_a_time():
         changed = [k for k, v in point["knobs"].items() if v != defaults[k]]
         assert len(changed) == (0 if point["default"] or "repeat" in point else 1)
     assert sum(p["default"] for p in points) == len(sweep.sizes)
+    # the repeats of the default are spread through each size's runs, the last one last
+    at = [k for k, p in enumerate(points) if "repeat" in p and p["size"] == sweep.sizes[0]]
+    same = [k for k, p in enumerate(points) if p["size"] == sweep.sizes[0]]
+    assert len(at) == sweep.repeats and at[-1] == same[-1] and at[0] < same[-1] - 1
 
 
 def test_unknown_scene_is_named(capsys):
