@@ -39,8 +39,8 @@ The machine's noise is part of each point (a shared 2-core machine varies by 10-
 point off the front by less than that is within noise, and :func:`pareto_front` takes the
 timing and error noise into account when it flags points (``on_front_<metric>`` columns).
 
-The default run is repeated (``Sweep.repeats``, 3 times at each size with knobs, spread
-through that size's runs) with its IC moved by 1e-6 of its extent (:data:`PERTURBATION`): the spread of the four runs is the measured noise of each measure and of
+The default run is repeated (``Sweep.repeats``: 3 times at each size with knobs, Evrard 2 to
+keep its sweep within 15 minutes; spread through that size's runs) with its IC moved by 1e-6 of its extent (:data:`PERTURBATION`): the spread of the four runs is the measured noise of each measure and of
 the wall time (:func:`measured_noise`), within which the fronts call two runs equal, and their
 medians are the default's point (:func:`pool_repeats`).
 
@@ -141,7 +141,7 @@ SWEEPS = {
                       "SPH:viscosity_switch": ("balsara",),
                       "SPH:viscosity_alpha_max": (1.0, 4.0)},
                      (2500, 5000, 10000, 20000), ("density_log_error", "energy_error"),
-                     (f"TimeIntegration:time_end:{EVRARD_END}",)),
+                     (f"TimeIntegration:time_end:{EVRARD_END}",), repeats=2),
         True: Sweep("evrard", "n_particles", (500, 1000, 2000), 1000, {}, (),
                     ("density_log_error", "energy_error"),
                     (f"TimeIntegration:time_end:{EVRARD_END}",)),
