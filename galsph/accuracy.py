@@ -40,7 +40,7 @@ point off the front by less than that is within noise, and :func:`pareto_front` 
 timing and error noise into account when it flags points (``on_front_<metric>`` columns).
 
 The default run is repeated (``Sweep.repeats``: 3 times at each size with knobs, Evrard 2 to
-keep its sweep within 15 minutes; spread through that size's runs) with its IC moved by 1e-6 of its extent (:data:`PERTURBATION`): the spread of the four runs is the measured noise of each measure and of
+keep its sweep within 15 minutes; spread through that size's runs) with its IC moved by 1e-6 of its extent (:data:`PERTURBATION`): the spread of these runs is the measured noise of each measure and of
 the wall time (:func:`measured_noise`), within which the fronts call two runs equal, and their
 medians are the default's point (:func:`pool_repeats`).
 
@@ -108,8 +108,9 @@ class Sweep:
     """True where N is the problem (a Plummer sphere of N stars), not a resolution of one
     continuum solution: then each N has its own front."""
     repeats: int = 3
-    """Round-off-perturbed repeats of the default run at each of ``knob_sizes``: their spread
-    is the measured noise of every error and of the wall time (:func:`measured_noise`)."""
+    """Repeats of the default run, its IC moved by :data:`PERTURBATION`, at each of
+    ``knob_sizes``: their spread is the measured noise of every error and of the wall time
+    (:func:`measured_noise`)."""
 
 
 @dataclass(frozen=True)
@@ -475,24 +476,30 @@ def measured_noise(rows: list[dict], metrics) -> dict:
 
     At each N that has ``repeat`` rows, the samples are the default run and its repeats (the
     same parameters, the IC perturbed by :data:`PERTURBATION`); the spread is
-    (max - min) / median, and
-    the noise of a measure is its largest spread over N. Keys: the metrics and
+    (max - min) / median, and the noise of a measure is its largest spread over N. Keys: the metrics and
     ``wallclock_s``; a measure without repeats is absent. Gravitational collapse and N-body
     runs are chaotic, so a tiny change grows into a real spread of, e.g., the energy error: two
     runs closer than it are equal as far as the sweep can tell.
     """
     noise = {}
-    repeats = [r for r in rows if r["code"] == "galsph" and r["kind"] == "repeat"]
-    for n in sorted({r["N"] for r in repeats}):
-        samples = [r for r in rows if r["code"] == "galsph" and r["N"] == n and
-                   (r["kind"] == "repeat" or (r["kind"] == "run" and r["default_parameters"]))]
+    for default, repeats in _default_and_repeats(rows):
         for measure in ("wallclock_s", *metrics):
-            values = np.array([_own(r, measure) for r in samples
+            values = np.array([_own(r, measure) for r in [default, *repeats]
                                if _finite(_own(r, measure))])
             if len(values) >= 2 and np.median(values) > 0:
                 spread = float((values.max() - values.min()) / np.median(values))
                 noise[measure] = max(noise.get(measure, 0.0), spread)
     return noise
+
+
+def _default_and_repeats(rows: list[dict]):
+    """(default-parameter run, its repeats) for each N that has repeats."""
+    galsph = [r for r in rows if r["code"] == "galsph"]
+    for n in sorted({r["N"] for r in galsph if r["kind"] == "repeat"}):
+        repeats = [r for r in galsph if r["kind"] == "repeat" and r["N"] == n]
+        for default in (r for r in galsph if r["kind"] == "run" and r["N"] == n
+                        and r["default_parameters"]):
+            yield default, repeats
 
 
 def _own(row: dict, measure: str):
@@ -506,18 +513,14 @@ def pool_repeats(rows: list[dict], metrics) -> None:
     (in place; its own values are kept as ``<measure>_single``). The first run at a size is the
     default, and it runs measurably slower than the same run repeated (10-20 % in the Plummer
     sweep: new array sizes, cold caches), so one sample would put the default behind the knobs
-    it is compared with; the median of four is the better estimate of the same run."""
-    for n in sorted({r["N"] for r in rows if r["code"] == "galsph" and r["kind"] == "repeat"}):
-        repeats = [r for r in rows if r["code"] == "galsph" and r["kind"] == "repeat"
-                   and r["N"] == n]
-        for default in (r for r in rows if r["code"] == "galsph" and r["kind"] == "run"
-                        and r["N"] == n and r["default_parameters"]):
-            for measure in ("wallclock_s", *metrics):
-                own = _own(default, measure)
-                values = [v for v in [own] + [r.get(measure) for r in repeats] if _finite(v)]
-                if _finite(own) and len(values) >= 2:
-                    default[f"{measure}_single"] = own
-                    default[measure] = float(np.median(values))
+    it is compared with; the median of all its runs is the better estimate of the same run."""
+    for default, repeats in _default_and_repeats(rows):
+        for measure in ("wallclock_s", *metrics):
+            own = _own(default, measure)
+            values = [v for v in [own] + [r.get(measure) for r in repeats] if _finite(v)]
+            if _finite(own) and len(values) >= 2:
+                default[f"{measure}_single"] = own
+                default[measure] = float(np.median(values))
 
 
 def front_noise(rows: list[dict], metrics) -> tuple[float, dict]:
