@@ -18,7 +18,8 @@ opening criterion, the viscosity switch), so every point is one knob away from t
 Errors:
 
 - ``evrard`` (gravity + SPH, to t = 0.8): mean |log10 rho / rho_ref| of the binned density
-  against the 1D reference (``density_log_error``) and max |dE/E| (``energy_error``).
+  against the 1D reference (``density_log_error``) and max |dE/E| over the snapshots
+  (``energy_error``).
 - ``sod`` (SPH): L1 of the density against the exact Riemann solution (``L1_rho``; also
   ``L1_v_x``, ``L1_P``).
 - ``sedov`` (SPH): L1 of the density against Sedov-Taylor (``L1_rho``; also the shock radius
@@ -31,6 +32,12 @@ Errors:
   its theta on the same particles when it is installed (``force_rms``); and the energy drift max |dE/E| of runs over ``RUN_CROSSINGS``
   half-mass crossing times against their wall time, over theta (or the relative criterion
   at alpha 0.005), the step accuracy eta and dt_max (``energy_error``).
+
+The energy error of a run with gravity takes its potential energy by direct summation over
+all pairs at each snapshot (:func:`energy_error_direct`), not from the run's tree potentials:
+their error moves W by more than the integration moves E at the default opening angle, so a
+coarser tree can look more conservative than a finer one. The statistics' figure is kept as
+``energy_error_tree``.
 
 Wall times are those of :class:`galsph.timers.Timers` (the whole run, output included, the IC
 generation and the comparison not); a warm-up run first loads or compiles every numba kernel,
@@ -138,7 +145,12 @@ SWEEPS = {
         False: Sweep("evrard", "n_particles", (2500, 5000, 10000, 20000), 10000,
                      {"Gravity:theta": (0.4, 0.9), "Gravity:opening": ("relative",),
                       "SPH:CFL_condition": (0.075, 0.3), "SPH:neighbours": (Scaled(0.75), Scaled(1.5)),
-                      "TimeIntegration:eta": (0.0125, 0.05),
+                      # dt_max, not eta, caps the steps of the slowly falling outer gas
+                      # (its gravity step sqrt(2 eta eps / |a|) is longer), and most of the
+                      # energy error arises on those long steps (N = 5e3, theta 0.25:
+                      # 2.9e-4 at dt_max 0.01, 4.2e-5 at 0.0025); eta moved no step count by
+                      # more than 1 in 700, so it is not swept
+                      "TimeIntegration:dt_max": (Scaled(0.5), Scaled(2.0)),
                       "SPH:viscosity_switch": ("balsara",),
                       "SPH:viscosity_alpha_max": (1.0, 4.0)},
                      (2500, 5000, 10000, 20000), ("density_log_error", "energy_error"),
@@ -311,14 +323,20 @@ def run_point(sweep: Sweep, point: dict, workdir: Path) -> dict:
                    physics=scene.PHYSICS, box_size=made.box_size)
     overrides = _overrides(sweep, point["knobs"])
     if sweep.scene == "plummer":
-        t_end = RUN_CROSSINGS * scene.half_mass_crossing_time()
-        overrides += [f"TimeIntegration:time_end:{t_end!r}"]
+        t_cross = scene.half_mass_crossing_time()
+        # snapshots every half crossing: the samples of the direct-summation energy error
+        overrides += [f"TimeIntegration:time_end:{RUN_CROSSINGS * t_cross!r}",
+                      f"Snapshots:delta_time:{t_cross / 2!r}"]
     sim = Simulation.from_ic(ic, output_dir=case / "out", verbose=False, overrides=overrides)
     sim.run()
     if sweep.scene == "plummer":
         errors = {"energy_error": energy_error_max(case / "out")}
     else:
         errors = _scene_errors(sweep, scene, case / "out")
+    if sim.has_gravity and "energy_error" in errors:
+        # the statistics' tree-potential figure is kept beside it, to show what it adds
+        errors["energy_error_tree"] = errors["energy_error"]
+        errors["energy_error"] = energy_error_direct(case / "out", sim.units.G)
     if repeat is not None:
         return {"code": "galsph", "kind": "repeat", "N": int(made.particles.n),
                 sweep.size_option: point["size"], **point["knobs"],
@@ -329,6 +347,34 @@ def run_point(sweep: Sweep, point: dict, workdir: Path) -> dict:
             "wallclock_s": float(sim.timers.elapsed), "steps": int(sim.step_count),
             **errors, "default_parameters": int(point["default"]),
             "default": int(point["default"] and point["size"] == sweep.default_size)}
+
+
+def energy_error_direct(outdir, G: float) -> float:
+    """max |E(t) - E(0)| / |E(0)| over a run's snapshots, with the potential energy summed
+    directly over all pairs (:func:`galsph.gravity.direct.potential_energy`).
+
+    ``statistics.txt`` takes W = 1/2 sum m phi from the run's own tree potentials; at the
+    default opening angle their error moves W by 1e-5 to 1e-4 of itself as the mass
+    distribution changes, which is as large as or larger than the integration's energy error
+    (a Plummer sphere at N = 1e4 over 5 crossing times: 3.8e-5 from the statistics, 3.0e-6 with
+    direct W). This measure sees only the integration. The snapshots are read in the run's
+    internal units (``G`` from its unit system).
+    """
+    from galsph.gravity.direct import potential_energy
+    from galsph.io.snapshot import read_snapshot
+    from galsph.statistics import conserved_quantities
+
+    energies = []
+    for path in sorted(Path(outdir).glob("*.hdf5")):
+        particles = read_snapshot(path).particles
+        e_motion = conserved_quantities(particles, with_gravity=False)["E_total"]
+        energies.append(e_motion + potential_energy(particles.Coordinates, particles.Masses,
+                                                    particles.Softening, G))
+    if len(energies) < 2:
+        raise RuntimeError(f"{outdir}: energy error needs at least two snapshots, found "
+                           f"{len(energies)}")
+    energies = np.asarray(energies)
+    return float(np.max(np.abs(energies - energies[0])) / abs(energies[0]))
 
 
 def energy_error_max(outdir) -> float:

@@ -87,6 +87,25 @@ def test_repeat_perturbs_far_below_the_spacing_inside_the_box():
                   (made.particles.Coordinates < np.asarray(made.box_size)))
 
 
+def test_direct_energy_error_reads_snapshots_and_ignores_their_potentials(tmp_path):
+    # two bodies (G = 1, masses 1 and 2): at separation 1 at rest, E = -2; at separation 2
+    # with speeds 0.5 and 0.25 (momentum zero), E = 0.1875 - 1 = -0.8125; the stored
+    # potentials are nonsense and must not matter
+    from galsph.io.snapshot import write_snapshot
+    from galsph.particles import Particles
+
+    for index, (separation, v1, v2) in enumerate([(1.0, 0.0, 0.0), (2.0, 0.5, -0.25)]):
+        p = Particles.from_arrays([[0, 0, 0], [separation, 0, 0]],
+                                  [[v1, 0, 0], [v2, 0, 0]], [1.0, 2.0], softening=0.01)
+        p.Potential[:] = 1e3
+        write_snapshot(tmp_path / f"snapshot_{index:04d}.hdf5", p, time=float(index),
+                       units=plummer.NBODY_UNITS, parameters=None, physics=None)
+    assert accuracy.energy_error_direct(tmp_path, G=1.0) == pytest.approx(
+        abs(-0.8125 + 2.0) / 2.0, rel=1e-12)
+    with pytest.raises(RuntimeError, match="two snapshots"):
+        accuracy.energy_error_direct(tmp_path / "missing", G=1.0)
+
+
 def test_sweep_points_vary_one_knob_at_a_time():
     sweep = accuracy.sweep_for("sod")
     points = accuracy.sweep_points(sweep)

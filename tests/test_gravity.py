@@ -5,7 +5,7 @@ import pytest
 
 from galsph.config import PARAMETERS
 from galsph.gravity import accelerations, potentials
-from galsph.gravity.direct import direct_gravity
+from galsph.gravity.direct import direct_gravity, potential_energy
 from galsph.gravity.softening import softened_force_factor, softened_potential
 from galsph.gravity.tree import tree_gravity
 from galsph.scenes.plummer import sample_plummer
@@ -141,6 +141,26 @@ def test_two_particles_exact():
     np.testing.assert_allclose(acc, [[1.5, 0, 0], [-0.5, 0, 0]], rtol=1e-12)
     pot = potentials(positions, [1.0, 3.0], 0.1, G=2.0)
     np.testing.assert_allclose(pot, [-3.0, -1.0], rtol=1e-12)
+
+
+def test_potential_energy_counts_each_pair_once():
+    # two particles beyond the softening: W = -G m1 m2 / r; one particle: no pairs, W = 0
+    positions = np.array([[0.0, 0.0, 0.0], [2.0, 0.0, 0.0]])
+    assert potential_energy(positions, [1.0, 3.0], 0.1, G=2.0) == pytest.approx(-3.0, rel=1e-14)
+    assert potential_energy(positions[:1], [1.0], 0.1, G=2.0) == 0.0
+
+
+@pytest.mark.parametrize("n", [3, 8, 1001])
+def test_potential_energy_is_half_the_sum_of_direct_potentials(n):
+    # the pair-symmetric sum (rows paired for load balance, odd and even n) against the
+    # per-target sum of direct_gravity, with softenings overlapping many pairs
+    rng = np.random.default_rng(n)
+    positions = rng.normal(size=(n, 3))
+    masses = rng.uniform(0.5, 1.5, n)
+    softening = rng.uniform(0.05, 0.5, n)
+    _, pot = direct_gravity(positions, masses, softening, 1.5)
+    assert potential_energy(positions, masses, softening, 1.5) == \
+        pytest.approx(0.5 * np.sum(masses * pot), rel=1e-12)
 
 
 @pytest.mark.parametrize("arguments, message", [

@@ -88,3 +88,53 @@ def direct_gravity(positions, masses, softening, G, targets=None):
         targets = np.arange(n, dtype=np.int64)
     targets = np.ascontiguousarray(targets, dtype=np.int64)
     return _direct_kernel(positions, masses, support, targets, float(G))
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _pairs_after(positions, masses, support, i):
+    """m_i sum over j > i of m_j phi(r_ij, max(h_i, h_j)) (per unit G)."""
+    xi = positions[i, 0]
+    yi = positions[i, 1]
+    zi = positions[i, 2]
+    hi = support[i]
+    inner = 0.0
+    for j in range(i + 1, positions.shape[0]):
+        dx = xi - positions[j, 0]
+        dy = yi - positions[j, 1]
+        dz = zi - positions[j, 2]
+        r = np.sqrt(dx * dx + dy * dy + dz * dz)
+        inner += masses[j] * softened_potential(r, max(hi, support[j]))
+    return masses[i] * inner
+
+
+@njit(cache=True, parallel=True, error_model="numpy")
+def _pair_energy_kernel(positions, masses, support):
+    """Sum over pairs i < j of m_i m_j phi(r_ij, max(h_i, h_j)) (per unit G).
+
+    Row ``r`` takes the pairs of particle ``r`` and of particle ``n - 1 - r`` with the particles
+    after them: ``n - 1`` pairs per row, so the rows are equal work for the parallel loop.
+    """
+    n = positions.shape[0]
+    total = 0.0
+    for row in prange((n + 1) // 2):
+        partial = _pairs_after(positions, masses, support, row)
+        if n - 1 - row != row:
+            partial += _pairs_after(positions, masses, support, n - 1 - row)
+        total += partial
+    return total
+
+
+def potential_energy(positions, masses, softening, G):
+    """Total softened potential energy W = sum over pairs of G m_i m_j phi(r_ij) by direct
+    summation (each pair once, no self-energy): the exact reference for energy budgets, which
+    a tree's potentials only approximate (their error enters W at the 1e-5 level at the
+    default opening angle, as large as the integration's own energy error).
+
+    Parameters as :func:`direct_gravity`; returns a float.
+    """
+    positions = np.ascontiguousarray(positions, dtype=np.float64)
+    n = positions.shape[0]
+    masses = np.ascontiguousarray(np.broadcast_to(np.asarray(masses, dtype=np.float64), (n,)))
+    support = SPLINE_SUPPORT_FACTOR * np.ascontiguousarray(
+        np.broadcast_to(np.asarray(softening, dtype=np.float64), (n,)))
+    return float(G) * float(_pair_energy_kernel(positions, masses, support))
