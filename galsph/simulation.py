@@ -436,19 +436,30 @@ class Simulation:
             is_active = np.zeros(p.n_gas, bool)
             is_active[active_gas] = True
             bins = line.time_bin[: p.n_gas]
-            # the active gas: capped by the smallest bin among all its neighbours
-            limit = min_neighbour_bin(self.tree, p.SmoothingLength, bins, p.n_gas, box,
-                                      targets=active_gas) + LIMITER_LEVELS
-            line.limit_bins(active_gas, limit[active_gas])
+            # the active gas: capped by the smallest bin among all its neighbours. Only a
+            # particle more than LIMITER_LEVELS above the smallest gas bin can be capped, so
+            # only those are searched (the same result, most steps without a walk)
+            capped = active_gas[bins[active_gas] > bins.min() + LIMITER_LEVELS]
+            if capped.size:
+                limit = min_neighbour_bin(self.tree, p.SmoothingLength, bins, p.n_gas, box,
+                                          targets=capped) + LIMITER_LEVELS
+                line.limit_bins(capped, limit[capped])
             # everybody else: woken by a neighbour on a much shorter step. Only particles whose
             # bin changed can break the rule, so only they are searched as neighbours: first the
-            # active ones, then (a cascade) those just woken, until nobody else wakes up.
+            # active ones, then (a cascade) those just woken, until nobody else wakes up; and
+            # only particles more than LIMITER_LEVELS above the smallest changed bin can wake
             changed = is_active
             while True:
-                limit = min_neighbour_bin(self.tree, p.SmoothingLength,
-                                          line.time_bin[: p.n_gas], p.n_gas, box,
-                                          candidates=changed) + LIMITER_LEVELS
-                woken = np.flatnonzero(~is_active & (line.time_bin[: p.n_gas] > limit))
+                bins = line.time_bin[: p.n_gas]
+                if not changed.any():
+                    break
+                targets = np.flatnonzero(~is_active & (bins > bins[changed].min()
+                                                       + LIMITER_LEVELS))
+                if not targets.size:
+                    break
+                limit = min_neighbour_bin(self.tree, p.SmoothingLength, bins, p.n_gas, box,
+                                          targets=targets, candidates=changed) + LIMITER_LEVELS
+                woken = targets[bins[targets] > limit[targets]]
                 if not woken.size:
                     break
                 change = line.wake_up(woken, limit[woken])
