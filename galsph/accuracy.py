@@ -151,7 +151,9 @@ SWEEPS = {
                       # 2.9e-4 at dt_max 0.01, 4.2e-5 at 0.0025); eta moved no step count by
                       # more than 1 in 700, so it is not swept
                       "TimeIntegration:dt_max": (Scaled(0.5), Scaled(2.0)),
-                      "SPH:viscosity_switch": ("balsara",),
+                      # the Balsara switch alone (fixed alpha, GADGET-2) is not swept: its
+                      # profile was 30-50 % worse at every N in three full sweeps (README),
+                      # and the sweep must end within 15 minutes
                       "SPH:viscosity_alpha_max": (1.0, 4.0)},
                      (2500, 5000, 10000, 20000), ("density_log_error", "energy_error"),
                      (f"TimeIntegration:time_end:{EVRARD_END}",), repeats=2),

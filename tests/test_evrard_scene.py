@@ -198,6 +198,7 @@ def test_shipped_ic_is_the_scene_default():
     made = evrard.make_ic()
     np.testing.assert_array_equal(ic.particles.Coordinates, made.particles.Coordinates)
     assert ic.parameters["TimeIntegration"]["time_end"] == 3.0
+    assert ic.parameters == made.parameters  # regenerated whenever the recommendation moves
     assert ic.physics == evrard.PHYSICS
 
 

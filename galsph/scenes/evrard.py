@@ -54,13 +54,14 @@ for h from there.
 
 Recommended run (``make_ic`` writes it into the parameter layer)
 ----------------------------------------------------------------
-- ``TimeIntegration: time_begin 0, time_end 3, dt_max 0.01``; ``Snapshots: time_first 0,
-  delta_time 0.1`` (so t = 0.8 is a snapshot); ``Statistics: delta_time 0.01``.
+- ``TimeIntegration: time_begin 0, time_end 3, dt_max 0.005`` (:data:`DT_MAX`);
+  ``Snapshots: time_first 0, delta_time 0.1`` (so t = 0.8 is a snapshot);
+  ``Statistics: delta_time 0.01``.
 - ``Gravity: softening_gas`` (Plummer-equivalent) eps = 0.01 (1e4 / N)^{1/3}: see
   :func:`recommended_softening`.
 - ``SPH: kernel cubic_spline, gamma 5/3, viscosity_switch cullen_dehnen``, and ``neighbours``
-  32 (24 below 4000 particles: :func:`recommended_neighbours`). Chosen from the accuracy sweep
-  (``galsph accuracy evrard``; README "Accuracy against run time"): with GADGET-2's fixed alpha
+  32 (24 below 4000 particles, 48 from 18000: :func:`recommended_neighbours`). Chosen from
+  the accuracy sweep (``galsph accuracy evrard``; README "Accuracy against run time"): with GADGET-2's fixed alpha
   0.8 and 48 neighbours the t = 0.8 profile was 0.095 dex off at N = 1e4, and either a lower
   alpha (0.4: 0.062 dex) or 32 neighbours (0.082 dex) was better at no extra cost. The infall
   is compressive but smooth, so a fixed alpha heats it before the shock arrives; the Cullen &
@@ -68,8 +69,8 @@ Recommended run (``make_ic`` writes it into the parameter layer)
   shock. Fewer neighbours resolve the central cusp better (its density falls as 1/r down to a
   few h) at more noise; the best number grows with N, as Zhu, Hernquist & Li (2015, ApJ 800,
   6) predict (N_ngb ~ N^(1/2) for convergence): measured, 24 beats 32 at N = 2500 (0.080
-  against 0.085 dex), 32 beats 24 and 48 at 5e3 and 1e4, and 48 is more accurate but slower
-  at 2e4. With the switch and 32 neighbours, 0.056 dex at N = 1e4 for the same cost. 32 is
+  against 0.085 dex), 32 beats 24 and 48 at 5e3 and 1e4, and 48 beats 32 at 2e4 (0.046
+  against 0.049 dex at the same cost within the noise). With the switch and 32 neighbours, 0.056 dex at N = 1e4 for the same cost. 32 is
   GADGET-2's usual DesNumNgb of 33 +- 1.
 
 Comparison (:func:`compare`, shared by ``scripts/evrard_compare.py`` and the slow test)
@@ -112,20 +113,32 @@ INTERNAL_ENERGY = 0.05
 DEFAULT_N_PARTICLES = 10_000
 PLACEMENTS = ("lattice", "random")
 SMALL_N = 4000
-"""Below this many particles the recommended run uses 24 neighbours, above it 32
+"""Below this many particles the recommended run uses 24 neighbours
 (:func:`recommended_neighbours`)."""
+LARGE_N = 18000
+"""From this many particles on the recommended run uses 48 neighbours: 32 is best at the
+sweep's 1e4 and still (by 2 %, at the noise) at 1.6e4 (0.0484 against 0.0493 dex), 48 at 2e4
+(0.0456 against 0.0491)."""
 
 
 def recommended_neighbours(n_particles: int) -> int:
-    """The neighbour number of the recommended run: 24 below :data:`SMALL_N` particles, 32
-    above (module docstring: chosen from the accuracy sweep)."""
-    return 24 if int(n_particles) < SMALL_N else 32
-"""Neighbour number of the initial smoothing-length guess (the cubic spline's default)."""
+    """The neighbour number of the recommended run: 24 below :data:`SMALL_N` particles, 48
+    from :data:`LARGE_N` on, 32 between (module docstring: chosen from the accuracy sweep)."""
+    n_particles = int(n_particles)
+    if n_particles < SMALL_N:
+        return 24
+    return 32 if n_particles < LARGE_N else 48
+
 SOFTENING_AT_1E4 = 0.01
 """Plummer-equivalent gas softening at N = 1e4 (scaled as N^{-1/3})."""
 
 TIME_END = 3.0
-DT_MAX = 0.01
+DT_MAX = 0.005
+"""Longest step. It, not the gravity step sqrt(2 eta eps / |a|), sets the steps of the slowly
+falling outer gas, where most of the energy error arises: a leapfrog step of dt in a dynamical
+time of about 1 costs ~dt^2 of energy. The accuracy sweep (direct-summation energies) measured
+at dt_max 0.01: |dE/E| to t = 0.8 of 2.0e-4, 1.6e-4, 1.0e-4 at N = 2512, 9952, 19952; at 0.005:
+8.6e-5, 1.1e-4, 8.8e-5, the profile unchanged, for 15-40 % more time."""
 SNAPSHOT_INTERVAL = 0.1
 STATISTICS_INTERVAL = 0.01
 
