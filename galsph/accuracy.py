@@ -46,8 +46,9 @@ The machine's noise is part of each point (a shared 2-core machine varies by 10-
 point off the front by less than that is within noise, and :func:`pareto_front` takes the
 timing and error noise into account when it flags points (``on_front_<metric>`` columns).
 
-The default run is repeated (``Sweep.repeats``: 3 times at each size with knobs, Evrard 2 to
-keep its sweep within 15 minutes; spread through that size's runs) with its IC moved by 1e-6 of its extent (:data:`PERTURBATION`): the spread of these runs is the measured noise of each measure and of
+The default run is repeated (``Sweep.repeats``: 3 times at each size with knobs, Evrard once to
+keep its sweep within 15 minutes, as its errors barely move (under 1 % for moves of 1e-6 to
+1e-3 of the extent); spread through that size's runs) with its IC moved by 1e-6 of its extent (:data:`PERTURBATION`): the spread of these runs is the measured noise of each measure and of
 the wall time (:func:`measured_noise`), within which the fronts call two runs equal, and their
 medians are the default's point (:func:`pool_repeats`).
 
@@ -143,7 +144,9 @@ alone changes little; the sweep varies both."""
 SWEEPS = {
     "evrard": {
         False: Sweep("evrard", "n_particles", (2500, 5000, 10000, 20000), 10000,
-                     {"Gravity:theta": (0.4, 0.9), "Gravity:opening": ("relative",),
+                     # theta 0.9 is not swept here: 2.3-6.9 times the energy error of 0.6 at
+                     # every N in three full sweeps, for 10-20 % less time (README)
+                     {"Gravity:theta": (0.4,), "Gravity:opening": ("relative",),
                       "SPH:CFL_condition": (0.075, 0.3), "SPH:neighbours": (Scaled(0.75), Scaled(1.5)),
                       # dt_max, not eta, caps the steps of the slowly falling outer gas
                       # (its gravity step sqrt(2 eta eps / |a|) is longer), and most of the
@@ -156,7 +159,7 @@ SWEEPS = {
                       # and the sweep must end within 15 minutes
                       "SPH:viscosity_alpha_max": (1.0, 4.0)},
                      (2500, 5000, 10000, 20000), ("density_log_error", "energy_error"),
-                     (f"TimeIntegration:time_end:{EVRARD_END}",), repeats=2),
+                     (f"TimeIntegration:time_end:{EVRARD_END}",), repeats=1),
         True: Sweep("evrard", "n_particles", (500, 1000, 2000), 1000, {}, (),
                     ("density_log_error", "energy_error"),
                     (f"TimeIntegration:time_end:{EVRARD_END}",)),

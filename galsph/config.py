@@ -59,8 +59,10 @@ PARAMETERS = {
         # Defaults measured on a 1e4 Plummer sphere against direct summation (tests/test_gravity.py,
         # galsph's group walk + quadrupole): theta 0.6 -> RMS |da|/|a| ~5.7e-4, 99th pct ~2.0e-3;
         # alpha 0.005 (with exact |a_old|) -> RMS ~3.1e-4, 99th pct ~7.8e-4. Geometric stays the
-        # default: in runs (galsph accuracy plummer) theta 0.6 drifts 2-4x less in energy than
-        # alpha 0.005 at the same cost, though one relative step, given |a_old|, is cheaper.
+        # default: over whole runs (galsph accuracy plummer / evrard, energies by direct
+        # summation) neither criterion conserves energy better at every N (Plummer 1e4: theta
+        # 0.6 3.1e-6, alpha 0.005 3.9e-6; at 3e3: 1.2e-5 and 7.8e-6), and a one-off relative
+        # call needs a geometric pass first, so it costs more.
         "theta": (0.6, "-", "geometric opening angle"),
         "alpha": (0.005, "-", "relative criterion force tolerance (GADGET's ErrTolForceAcc)"),
         "softening_gas": (None, "length", "Plummer-equivalent softening of gas; "
