@@ -46,11 +46,12 @@ The machine's noise is part of each point (a shared 2-core machine varies by 10-
 point off the front by less than that is within noise, and :func:`pareto_front` takes the
 timing and error noise into account when it flags points (``on_front_<metric>`` columns).
 
-The default run is repeated (``Sweep.repeats``: 3 times at each size with knobs, Evrard once to
-keep its sweep within 15 minutes, as its errors barely move (under 1 % for moves of 1e-6 to
-1e-3 of the extent); spread through that size's runs) with its IC moved by 1e-6 of its extent (:data:`PERTURBATION`): the spread of these runs is the measured noise of each measure and of
-the wall time (:func:`measured_noise`), within which the fronts call two runs equal, and their
-medians are the default's point (:func:`pool_repeats`).
+The default run is repeated (``Sweep.repeats``: 3 times at each size with knobs; Evrard once,
+to keep its sweep within 15 minutes, as its errors barely move: under 1 % for moves of 1e-6 to
+1e-3 of the extent) with its IC moved by 1e-6 of its extent (:data:`PERTURBATION`), spread
+through that size's runs: the spread of these runs is the measured noise of each measure and
+of the wall time (:func:`measured_noise`), within which the fronts call two runs equal, and
+their medians are the default's point (:func:`pool_repeats`).
 
 Which front judges the defaults: where a scene has several error measures, the joint front of
 all of them (:func:`joint_pareto_front`, column ``on_front``). A longer time step gives the
@@ -341,7 +342,8 @@ def run_point(sweep: Sweep, point: dict, workdir: Path) -> dict:
     if sim.has_gravity and "energy_error" in errors:
         # the statistics' tree-potential figure is kept beside it, to show what it adds
         errors["energy_error_tree"] = errors["energy_error"]
-        errors["energy_error"] = energy_error_direct(case / "out", sim.units.G)
+        errors["energy_error"] = energy_error_direct(
+            case / "out", sim.units.G, sim.parameters["Snapshots"]["basename"])
     if repeat is not None:
         return {"code": "galsph", "kind": "repeat", "N": int(made.particles.n),
                 sweep.size_option: point["size"], **point["knobs"],
@@ -354,8 +356,9 @@ def run_point(sweep: Sweep, point: dict, workdir: Path) -> dict:
             "default": int(point["default"] and point["size"] == sweep.default_size)}
 
 
-def energy_error_direct(outdir, G: float) -> float:
-    """max |E(t) - E(0)| / |E(0)| over a run's snapshots, with the potential energy summed
+def energy_error_direct(outdir, G: float, basename: str = "snapshot") -> float:
+    """max |E(t) - E(0)| / |E(0)| over a run's snapshots (``OUTDIR/<basename>_NNNN.hdf5``; the
+    first, at the start, is E(0)), with the potential energy summed
     directly over all pairs (:func:`galsph.gravity.direct.potential_energy`).
 
     ``statistics.txt`` takes W = 1/2 sum m phi from the run's own tree potentials; at the
@@ -370,7 +373,7 @@ def energy_error_direct(outdir, G: float) -> float:
     from galsph.statistics import conserved_quantities
 
     energies = []
-    for path in sorted(Path(outdir).glob("*.hdf5")):
+    for path in sorted(Path(outdir).glob(f"{basename}_*.hdf5")):
         particles = read_snapshot(path).particles
         e_motion = conserved_quantities(particles, with_gravity=False)["E_total"]
         energies.append(e_motion + potential_energy(particles.Coordinates, particles.Masses,
