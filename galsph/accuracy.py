@@ -440,11 +440,8 @@ def force_points(sweep: Sweep, seed: int = 1) -> list[dict]:
         # free; the runs' energy drift judges that use)
         def galsph_forces(opening, theta, alpha):
             tree = build_tree(x, m, eps, leaf_size=int(defaults["leaf_size"]))
-            first = tree_gravity(tree, everyone, 1.0, opening="geometric", theta=theta)[0]
-            if opening == "geometric":
-                return first
-            return tree_gravity(tree, everyone, 1.0, opening="relative", alpha=alpha,
-                                acc_old=np.sqrt(np.einsum("ij,ij->i", first, first)))[0]
+            return tree_gravity(tree, everyone, 1.0, opening=opening, theta=theta,
+                                alpha=alpha)[0]
 
         galsph_forces("geometric", 0.6, 0.0)  # warm-up: load or compile the kernels
         settings = [("geometric", theta, defaults["alpha"]) for theta in spec["theta"]]

@@ -46,12 +46,7 @@ class GravityStage:
         """
         self.calls += 1
         with timers("gravity walk"):
-            if self.opening == "relative" and not np.all(acc_old > 0):
-                first, _, first_counts = tree_gravity(tree, active, self.G,
-                                                      opening="geometric", theta=self.theta)
-                acc_old = np.sqrt(np.einsum("ij,ij->i", first, first))
-                for name, value in first_counts.items():
-                    timers.add_count(f"gravity {name}", value)
+            # tree_gravity does the geometric pass itself where acc_old is not positive
             acc, pot, counts = tree_gravity(tree, active, self.G, opening=self.opening,
                                             theta=self.theta, alpha=self.alpha, acc_old=acc_old)
             particles.Acceleration[active] += acc

@@ -107,6 +107,28 @@ def test_relative_criterion_error_falls_with_alpha(plummer):
     assert rms[1] < 3e-3
 
 
+def test_relative_criterion_without_last_acceleration_takes_it_from_a_geometric_pass(plummer):
+    # the first step of a run (GADGET-2): no |a_old|, or a zero in it, means one geometric
+    # pass at theta gives |a|, then the relative pass; the same numbers as doing it by hand
+    positions, masses = plummer[:2]
+    tree = build_tree(positions, masses, np.full(masses.size, EPSILON))
+    everyone = np.arange(masses.size)
+    first, _, first_counts = tree_gravity(tree, everyone, 1.0, opening="geometric", theta=0.7)
+    by_hand, pot_by_hand, counts = tree_gravity(
+        tree, everyone, 1.0, opening="relative", alpha=0.004,
+        acc_old=np.sqrt(np.einsum("ij,ij->i", first, first)))
+    acc, pot, both = tree_gravity(tree, everyone, 1.0, opening="relative", theta=0.7,
+                                  alpha=0.004)
+    np.testing.assert_array_equal(acc, by_hand)
+    np.testing.assert_array_equal(pot, pot_by_hand)
+    assert both == {name: counts[name] + first_counts[name] for name in counts}
+    some_zero = np.sqrt(np.einsum("ij,ij->i", first, first))
+    some_zero[3] = 0.0
+    np.testing.assert_array_equal(
+        tree_gravity(tree, everyone, 1.0, opening="relative", theta=0.7, alpha=0.004,
+                     acc_old=some_zero)[0], by_hand)
+
+
 def test_active_subset_matches_full_computation(plummer):
     positions, _, _, _, tree = plummer
     everyone = np.arange(positions.shape[0])

@@ -115,10 +115,8 @@ def gravity(positions, masses, softening, G=1.0, **accuracy):
         return direct_gravity(positions, masses, softening, G)
     tree = build_tree(positions, masses, softening, leaf_size=leaf_size)
     everyone = np.arange(positions.shape[0], dtype=np.int64)
-    acc, pot, _ = tree_gravity(tree, everyone, G, opening="geometric", theta=theta)
-    if opening == "relative":
-        acc, pot, _ = tree_gravity(tree, everyone, G, opening="relative", alpha=alpha,
-                                   acc_old=np.sqrt(np.einsum("ij,ij->i", acc, acc)))
+    # relative: with no last |a|, tree_gravity takes it from a geometric pass at theta first
+    acc, pot, _ = tree_gravity(tree, everyone, G, opening=opening, theta=theta, alpha=alpha)
     return acc, pot
 
 

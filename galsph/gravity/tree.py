@@ -430,8 +430,10 @@ def tree_gravity(tree, active, G, opening=None, theta=None, alpha=None, acc_old=
     alpha : float, optional
         Relative criterion tolerance (default ``Gravity:alpha``).
     acc_old : (M,) array_like of float, optional
-        Previous-step acceleration magnitudes of the active particles; required for
-        ``opening="relative"`` (use the geometric criterion on the first step).
+        Previous-step acceleration magnitudes of the active particles, for
+        ``opening="relative"``. Without it (or where an entry is not positive, as on a run's
+        first step) a geometric pass at ``theta`` gives |a| first, as GADGET-2 does on its
+        first step, and its work is in ``counts``.
     group_size : int, optional
         Largest number of particles sharing one walk (speed only, never accuracy).
 
@@ -456,13 +458,16 @@ def tree_gravity(tree, active, G, opening=None, theta=None, alpha=None, acc_old=
     active = np.ascontiguousarray(active, dtype=np.int64)
     if active.ndim != 1 or (active.size and (active[0] < 0 or active[-1] >= n)):
         raise ValueError("active must be a sorted 1-d array of particle indices in [0, N)")
+    first_counts = {}
     if criterion == 1:
-        if acc_old is None:
-            raise ValueError("opening='relative' needs acc_old (|a| of the previous step); "
-                             "use opening='geometric' on the first step")
-        acc_old = np.ascontiguousarray(acc_old, dtype=np.float64)
-        if acc_old.shape != active.shape:
-            raise ValueError(f"acc_old must have shape {active.shape}, got {acc_old.shape}")
+        if acc_old is not None:
+            acc_old = np.ascontiguousarray(acc_old, dtype=np.float64)
+            if acc_old.shape != active.shape:
+                raise ValueError(f"acc_old must have shape {active.shape}, got {acc_old.shape}")
+        if acc_old is None or not np.all(acc_old > 0):
+            first, _, first_counts = tree_gravity(tree, active, G, opening="geometric",
+                                                  theta=theta, group_size=group_size)
+            acc_old = np.sqrt(np.einsum("ij,ij->i", first, first))
     else:
         acc_old = np.zeros(active.shape[0])
     rank = _inverse_permutation(tree.order)
@@ -482,4 +487,6 @@ def tree_gravity(tree, active, G, opening=None, theta=None, alpha=None, acc_old=
                                       alpha, float(G), n_chunks, acc, pot)
     counts = {"particle_interactions": int(n_particle), "node_interactions": int(n_node),
               "groups": int(group_first.shape[0])}
+    for name, value in first_counts.items():
+        counts[name] += value
     return acc, pot, counts
