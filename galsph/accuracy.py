@@ -527,8 +527,8 @@ def measured_noise(rows: list[dict], metrics) -> dict:
 
     At each N that has ``repeat`` rows, the samples are the default run and its repeats (the
     same parameters, the IC perturbed by :data:`PERTURBATION`); the spread is
-    (max - min) / median, and the noise of a measure is its largest spread over N. Keys: the metrics and
-    ``wallclock_s``; a measure without repeats is absent. Gravitational collapse and N-body
+    (max - min) / median, and the noise of a measure is its largest spread over N. Keys: the
+    metrics and ``wallclock_s``; a measure without repeats is absent. Gravitational collapse and N-body
     runs are chaotic, so a tiny change grows into a real spread of, e.g., the energy error: two
     runs closer than it are equal as far as the sweep can tell.
     """

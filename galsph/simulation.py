@@ -433,9 +433,11 @@ class Simulation:
         with self.timers("time-step limiter"):
             box = self.box_size if self.periodic else None
             active_gas = active[active < p.n_gas]
+            if not active_gas.size:
+                return
             is_active = np.zeros(p.n_gas, bool)
             is_active[active_gas] = True
-            bins = line.time_bin[: p.n_gas]
+            bins = line.time_bin[: p.n_gas]  # a view: it follows every change below
             # the active gas: capped by the smallest bin among all its neighbours. Only a
             # particle more than LIMITER_LEVELS above the smallest gas bin can be capped, so
             # only those are searched (the same result, most steps without a walk)
@@ -450,9 +452,6 @@ class Simulation:
             # only particles more than LIMITER_LEVELS above the smallest changed bin can wake
             changed = is_active
             while True:
-                bins = line.time_bin[: p.n_gas]
-                if not changed.any():
-                    break
                 targets = np.flatnonzero(~is_active & (bins > bins[changed].min()
                                                        + LIMITER_LEVELS))
                 if not targets.size:
