@@ -29,9 +29,12 @@ Errors:
   (median of 3), as :func:`galsph.gravity.accelerations` does it, over the opening angle theta
   (geometric) and the force tolerance alpha (relative criterion: a geometric pass at the
   default theta for |a_old|, then the relative pass, both timed), with pytreegrav's curve over
-  its theta on the same particles when it is installed (``force_rms``); and the energy drift max |dE/E| of runs over ``RUN_CROSSINGS``
-  half-mass crossing times against their wall time, over theta (or the relative criterion
-  at alpha 0.005), the step accuracy eta and dt_max (``energy_error``).
+  its theta on the same particles when it is installed (``force_rms``); and the energy drift
+  max |dE/E| of runs over ``RUN_CROSSINGS`` half-mass crossing times against their wall
+  time, over theta (or the relative criterion at alpha 0.005) and dt_max
+  (``energy_error``), each point run on the five IC seeds of :data:`PLUMMER_SEEDS` and
+  judged by the geometric mean of its drifts (one realisation does not decide: the drift
+  varies by up to 2.4 times between seeds).
 
 The energy error of a run with gravity takes its potential energy by direct summation over
 all pairs at each snapshot (:func:`energy_error_direct`), not from the run's tree potentials:
@@ -51,7 +54,10 @@ to keep its sweep within 15 minutes, as its errors barely move: under 1 % for mo
 1e-3 of the extent) with its IC moved by 1e-6 of its extent (:data:`PERTURBATION`), spread
 through that size's runs: the spread of these runs is the measured noise of each measure and
 of the wall time (:func:`measured_noise`), within which the fronts call two runs equal, and
-their medians are the default's point (:func:`pool_repeats`).
+their medians are the default's point (:func:`pool_repeats`). Where one realisation of the
+IC does not decide (``Sweep.realisations``: the Plummer runs), every point is run on several
+IC seeds instead: its time is their median, its errors their geometric mean
+(:func:`pool_realisations`), and their scatter is the noise (:func:`realisation_noise`).
 
 Which front judges the defaults: where a scene has several error measures, the joint front of
 all of them (:func:`joint_pareto_front`, column ``on_front``). A longer time step gives the
@@ -120,6 +126,13 @@ class Sweep:
     """Repeats of the default run, its IC moved by :data:`PERTURBATION`, at each of
     ``knob_sizes``: their spread is the measured noise of every error and of the wall time
     (:func:`measured_noise`)."""
+    realisations: tuple = ()
+    """IC seeds (``make_ic(seed=...)``) every point is run for, where one realisation of the IC
+    does not decide a comparison: the Plummer energy drift of one set of parameters varies by
+    up to 2.4 times between seeds, while a 1e-6 move of one IC moves it by 1 %. The point's row
+    is its run on the first seed, its time the median and its errors the geometric mean over
+    the seeds (:func:`pool_realisations`); the other runs are ``realisation`` rows, and their
+    scatter is the noise of the point (:func:`measured_noise`)."""
 
 
 @dataclass(frozen=True)
@@ -140,7 +153,10 @@ RUN_CROSSINGS = 5.0
 """Length of the Plummer energy-drift runs, in half-mass crossing times."""
 PLUMMER_DT_MAX = 0.6737917314628 / 64
 """The Plummer scene's dt_max (t_cross / 64): with it the longest steps are capped, so eta
-alone changes little; the sweep varies both."""
+alone changes little; the sweep varies dt_max."""
+PLUMMER_SEEDS = (0, 1, 2, 3, 4)
+"""The Plummer energy runs' IC realisations: the drift of one point varies by up to 2.4 times
+between them, so each point is judged by its geometric mean over these five."""
 
 SWEEPS = {
     "evrard": {
@@ -148,7 +164,8 @@ SWEEPS = {
                      # theta 0.9 is not swept here: 2.3-6.9 times the energy error of 0.6 at
                      # every N in three full sweeps, for 10-20 % less time (README)
                      {"Gravity:theta": (0.4,), "Gravity:opening": ("relative",),
-                      "SPH:CFL_condition": (0.075, 0.3), "SPH:neighbours": (Scaled(0.75), Scaled(1.5)),
+                      "SPH:CFL_condition": (0.075, 0.3),
+                      "SPH:neighbours": (Scaled(0.75), Scaled(1.5)),
                       # dt_max, not eta, caps the steps of the slowly falling outer gas
                       # (its gravity step sqrt(2 eta eps / |a|) is longer), and most of the
                       # energy error arises on those long steps (N = 5e3, theta 0.25:
@@ -184,21 +201,25 @@ SWEEPS = {
     },
     "plummer": {
         False: Sweep("plummer", "n_particles", (3000, 10000), 10000,
+                     # eta is not swept: under the scene's dt_max no particle's gravity step
+                     # sqrt(2 eta eps / |a|) is the shorter one, so eta 0.0125, 0.025 and 0.05
+                     # gave bit-identical runs (400 steps at N = 3000)
                      {"Gravity:theta": (0.4, 0.9), "Gravity:opening": ("relative",),
-                      "TimeIntegration:eta": (0.0125, 0.05),
                       "TimeIntegration:dt_max": (PLUMMER_DT_MAX / 2, PLUMMER_DT_MAX * 4)},
                      (3000, 10000), ("force_rms", "energy_error"),
                      force_points={"sizes": (10_000, 100_000),
                                    "theta": (0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0),
                                    "alpha": (0.0025, 0.005, 0.01, 0.02),
                                    "pytreegrav_theta": (0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0),
-                                   "targets": 2000, "repeats": 3}, front_per_size=True),
+                                   "targets": 2000, "repeats": 3}, front_per_size=True,
+                     repeats=0, realisations=PLUMMER_SEEDS),
         True: Sweep("plummer", "n_particles", (1000,), 1000,
                     {"TimeIntegration:dt_max": (PLUMMER_DT_MAX / 2, PLUMMER_DT_MAX * 4)}, (1000,),
                     ("force_rms", "energy_error"),
                     force_points={"sizes": (2000,), "theta": (0.3, 0.6, 1.0), "alpha": (0.005,),
                                   "pytreegrav_theta": (0.3, 0.6, 1.0), "targets": 500,
-                                  "repeats": 1}, front_per_size=True),
+                                  "repeats": 1}, front_per_size=True,
+                    repeats=0, realisations=(0, 1, 2)),
     },
 }
 
@@ -264,7 +285,14 @@ def sweep_points(sweep: Sweep) -> list[dict]:
             varied.insert(at, {"size": size, "knobs": dict(defaults), "default": False,
                                "repeat": seed})
         points += varied
-    return points
+    if not sweep.realisations:
+        return points
+    # every point on each seed in turn, so that the runs of one point sample the machine's
+    # speed over the whole sweep, as do those it is compared with
+    first, *others = sweep.realisations
+    return [dict(point, seed=first) for point in points] + \
+        [dict(point, seed=seed, realisation=True) for seed in others for point in points
+         if "repeat" not in point]
 
 
 def _overrides(sweep: Sweep, knobs: dict) -> list[str]:
@@ -311,18 +339,22 @@ def run_point(sweep: Sweep, point: dict, workdir: Path) -> dict:
 
     A point with a ``"repeat"`` seed is the default run again with its IC perturbed by
     :data:`PERTURBATION` (:func:`perturb_positions`): row kind ``repeat``, kept out of the
-    fronts.
+    fronts. A point with a ``"seed"`` makes its IC with that seed (column ``seed``); with
+    ``"realisation"`` it is one of the other realisations of a point (row kind
+    ``realisation``, pooled into the point's row by :func:`pool_realisations`).
     """
     from galsph.io.snapshot import write_snapshot
     from galsph.scenes import scene_by_name
     from galsph.simulation import Simulation
 
     scene = scene_by_name(sweep.scene)
-    made = scene.make_ic(**{sweep.size_option: point["size"]})
+    seeded = {"seed": int(point["seed"])} if "seed" in point else {}
+    made = scene.make_ic(**{sweep.size_option: point["size"]}, **seeded)
     repeat = point.get("repeat")
     if repeat is not None:
         perturb_positions(made, seed=int(repeat))
-    label = f"{point['size']}_" + "_".join(str(v) for v in point["knobs"].values())
+    label = f"{point['size']}_" + "_".join(str(v) for v in point["knobs"].values()) + \
+        (f"_seed{point['seed']}" if seeded else "")
     case = Path(tempfile.mkdtemp(prefix=f"{sweep.scene}_{label}_", dir=workdir))
     ic = case / "ic.hdf5"
     write_snapshot(ic, made.particles, time=0.0, units=made.units, parameters=made.parameters,
@@ -344,16 +376,16 @@ def run_point(sweep: Sweep, point: dict, workdir: Path) -> dict:
         errors["energy_error_tree"] = errors["energy_error"]
         errors["energy_error"] = energy_error_direct(
             case / "out", sim.units.G, sim.parameters["Snapshots"]["basename"])
+    row = {"code": "galsph", "kind": "run", "N": int(made.particles.n),
+           sweep.size_option: point["size"], **point["knobs"],
+           "wallclock_s": float(sim.timers.elapsed), "steps": int(sim.step_count), **errors,
+           "default_parameters": int(point["default"]),
+           "default": int(point["default"] and point["size"] == sweep.default_size), **seeded}
     if repeat is not None:
-        return {"code": "galsph", "kind": "repeat", "N": int(made.particles.n),
-                sweep.size_option: point["size"], **point["knobs"],
-                "wallclock_s": float(sim.timers.elapsed), "steps": int(sim.step_count),
-                **errors, "default_parameters": 0, "default": 0, "repeat": int(repeat)}
-    return {"code": "galsph", "kind": "run", "N": int(made.particles.n),
-            sweep.size_option: point["size"], **point["knobs"],
-            "wallclock_s": float(sim.timers.elapsed), "steps": int(sim.step_count),
-            **errors, "default_parameters": int(point["default"]),
-            "default": int(point["default"] and point["size"] == sweep.default_size)}
+        row.update(kind="repeat", default_parameters=0, default=0, repeat=int(repeat))
+    if point.get("realisation"):
+        row.update(kind="realisation", default_parameters=0, default=0)
+    return row
 
 
 def energy_error_direct(outdir, G: float, basename: str = "snapshot") -> float:
@@ -528,9 +560,9 @@ def measured_noise(rows: list[dict], metrics) -> dict:
     At each N that has ``repeat`` rows, the samples are the default run and its repeats (the
     same parameters, the IC perturbed by :data:`PERTURBATION`); the spread is
     (max - min) / median, and the noise of a measure is its largest spread over N. Keys: the
-    metrics and ``wallclock_s``; a measure without repeats is absent. Gravitational collapse and N-body
-    runs are chaotic, so a tiny change grows into a real spread of, e.g., the energy error: two
-    runs closer than it are equal as far as the sweep can tell.
+    metrics and ``wallclock_s``; a measure without repeats is absent. Gravitational collapse
+    and N-body runs are chaotic, so a tiny change grows into a real spread of, e.g., the
+    energy error: two runs closer than it are equal as far as the sweep can tell.
     """
     noise = {}
     for default, repeats in _default_and_repeats(rows):
@@ -541,6 +573,65 @@ def measured_noise(rows: list[dict], metrics) -> dict:
                 spread = float((values.max() - values.min()) / np.median(values))
                 noise[measure] = max(noise.get(measure, 0.0), spread)
     return noise
+
+
+def realisation_noise(rows: list[dict], metrics) -> dict:
+    """The noise of a point judged over IC realisations (:func:`pool_realisations`).
+
+    At each N, sigma is the pooled standard deviation of ln(value) about each point's mean
+    over its seeds (every point of that N with realisations, S_k - 1 degrees of freedom
+    each), and the noise is exp(sigma sqrt(2 / S)) - 1 with S the fewest seeds of a point:
+    one standard error of the ratio of two points' geometric means. Two points closer than it
+    are equal as far as these seeds can tell. Keys: ``wallclock_s`` and the metrics; largest
+    over N; a measure without realisations is absent.
+    """
+    noise = {}
+    groups = list(_realisation_groups(rows))
+    for n in sorted({point["N"] for point, _ in groups}):
+        mine = [[point, *others] for point, others in groups if point["N"] == n]
+        for measure in ("wallclock_s", *metrics):
+            logs = [np.log([_own(r, measure) for r in runs]) for runs in mine
+                    if all(_finite(_own(r, measure)) and _own(r, measure) > 0 for r in runs)]
+            dof = sum(len(v) - 1 for v in logs)
+            if dof < 1:
+                continue
+            sigma = math.sqrt(sum(float(np.sum((v - v.mean()) ** 2)) for v in logs) / dof)
+            seeds = min(len(v) for v in logs)
+            noise[measure] = max(noise.get(measure, 0.0), math.expm1(sigma * math.sqrt(2 / seeds)))
+    return noise
+
+
+def _realisation_key(row: dict):
+    return row["N"], tuple(sorted((k, row[k]) for k in row if ":" in k))
+
+
+def _realisation_groups(rows: list[dict]):
+    """(point row, its ``realisation`` rows) for each point run on several IC seeds."""
+    others = {}
+    for row in rows:
+        if row["code"] == "galsph" and row["kind"] == "realisation":
+            others.setdefault(_realisation_key(row), []).append(row)
+    for row in rows:
+        if row["code"] == "galsph" and row["kind"] == "run" and \
+                _realisation_key(row) in others:
+            yield row, others[_realisation_key(row)]
+
+
+def pool_realisations(rows: list[dict], metrics) -> None:
+    """Each point run on several IC seeds gets its wall time as the median and each error as
+    the geometric mean over its runs (in place; its own values kept as ``<measure>_single``).
+    The errors of realisations scatter by a factor (the Plummer drift by up to 2.4), so the
+    mean of their logarithms is the estimate, with the standard error of
+    :func:`realisation_noise`; the wall time's scatter is the machine's, with outliers, hence
+    the median."""
+    for point, others in _realisation_groups(rows):
+        for measure in ("wallclock_s", *metrics):
+            values = [_own(r, measure) for r in [point, *others]]
+            if not all(_finite(v) and v > 0 for v in values):
+                continue
+            point[f"{measure}_single"] = _own(point, measure)
+            point[measure] = float(np.median(values) if measure == "wallclock_s"
+                                   else np.exp(np.mean(np.log(values))))
 
 
 def _default_and_repeats(rows: list[dict]):
@@ -576,9 +667,12 @@ def pool_repeats(rows: list[dict], metrics) -> None:
 
 def front_noise(rows: list[dict], metrics) -> tuple[float, dict]:
     """The timing noise and the error noise of each metric the fronts use: the measured
-    spreads of :func:`measured_noise`, never below :data:`TIME_NOISE` and
+    spreads of :func:`measured_noise` and :func:`realisation_noise`, never below
+    :data:`TIME_NOISE` and
     :data:`ERROR_NOISE`."""
     noise = measured_noise(rows, metrics)
+    for measure, value in realisation_noise(rows, metrics).items():
+        noise[measure] = max(noise.get(measure, 0.0), value)
     time_noise = max(TIME_NOISE, noise.get("wallclock_s", 0.0))
     return time_noise, {m: max(ERROR_NOISE, noise.get(m, 0.0)) for m in metrics}
 
@@ -691,10 +785,11 @@ METRIC_LABELS = {
 
 def plot_sweep(rows: list[dict], sweep: Sweep, path: Path) -> None:
     """Error against wall time, one panel per metric: the points (colour: N; squares: the
-    geometric opening angle, diamonds: the relative criterion), the Pareto front of each group
-    of :func:`_front_groups`, the default parameters (open stars; the default run filled), the
-    repeats of the default (grey crosses: the noise), pytreegrav's curve over theta where
-    present."""
+    force evaluations over the geometric opening angle, diamonds: the relative criterion, in
+    the force evaluations and the runs), the Pareto front of each group of
+    :func:`_front_groups`, the default parameters (open stars; the default run filled), the
+    repeats of the default (grey crosses: the noise), the runs on other IC seeds (grey dots),
+    pytreegrav's curve over theta where present."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -708,19 +803,20 @@ def plot_sweep(rows: list[dict], sweep: Sweep, path: Path) -> None:
     colour_of = dict(zip(sizes, colours))
     for axis, metric in zip(axes[0], metrics):
         for members in _front_groups(rows, metric, sweep.front_per_size):
-            def relative_force(r):
-                return r["kind"] == "force" and r.get("Gravity:opening") == "relative"
+            def relative(r):
+                return r.get("Gravity:opening") == "relative"
 
-            members = sorted(members, key=relative_force)
+            members = sorted(members, key=relative)
             t = np.array([r["wallclock_s"] for r in members])
             e = np.array([r[metric] for r in members])
             for i, r in enumerate(members):
-                marker = "D" if relative_force(r) else ("s" if r["kind"] == "force" else "o")
+                marker = "D" if relative(r) else ("s" if r["kind"] == "force" else "o")
                 axis.scatter(t[i], e[i], s=24, marker=marker, color=colour_of[r["N"]],
                              label=f"galsph N = {int(r['N']):,}", zorder=3)
-            if any(relative_force(r) for r in members):
+            if any(relative(r) for r in members):
                 axis.scatter([], [], s=24, marker="D", color="0.5",
-                             label="galsph relative criterion (alpha)")
+                             label="galsph relative criterion" +
+                             (" (alpha)" if metric == "force_rms" else ""))
             front = pareto_front(t, e)
             order = np.argsort(t[front])
             axis.step(t[front][order], e[front][order], where="post", color="0.25", lw=1.1,
@@ -736,6 +832,11 @@ def plot_sweep(rows: list[dict], sweep: Sweep, path: Path) -> None:
             axis.scatter([r["wallclock_s"] for r in repeats], [r[metric] for r in repeats],
                          s=30, marker="x", color="0.45", lw=0.9, zorder=4,
                          label="default repeated, IC moved by 1e-6 (the noise)")
+        seeds = [r for r in rows if r["kind"] == "realisation" and _finite(_own(r, metric))]
+        if seeds:
+            axis.scatter([r["wallclock_s"] for r in seeds], [r[metric] for r in seeds],
+                         s=9, marker=".", color="0.6", zorder=1,
+                         label="other IC seeds of each point (the point: their mean)")
         others = [r for r in rows if r["code"] == "pytreegrav" and _finite(r.get(metric))]
         for n in sorted({r["N"] for r in others}):
             mine = sorted((r for r in others if r["N"] == n),
@@ -751,7 +852,9 @@ def plot_sweep(rows: list[dict], sweep: Sweep, path: Path) -> None:
         axis.set_ylabel(METRIC_LABELS.get(metric, metric))
         axis.grid(True, which="both", alpha=0.25)
         handles, labels = axis.get_legend_handles_labels()
-        unique = dict(zip(labels, handles))
+        unique = {}
+        for label, handle in zip(labels, handles):
+            unique.setdefault(label, handle)  # the first marker of a label, a circle
         axis.legend(unique.values(), unique.keys(), fontsize=7, loc="best", framealpha=0.85)
     fig.suptitle(f"galsph accuracy against run time: {sweep.scene}")
     fig.tight_layout()
@@ -766,6 +869,7 @@ def replot(csv_path, scene: str, quick: bool = False) -> None:
     sweep = sweep_for(scene, quick)
     rows = read_csv(csv_path)
     pool_repeats(rows, sweep.metrics)
+    pool_realisations(rows, sweep.metrics)
     add_front_columns(rows, sweep.metrics, per_size=sweep.front_per_size)
     write_csv(rows, Path(csv_path), sweep.metrics)
     plot_sweep(rows, sweep, Path(csv_path).with_suffix(".png"))
@@ -810,8 +914,10 @@ def run_sweep(scene: str, quick: bool = False, output_dir=".", progress=print) -
                         else "")
                      + ", ".join(f"{key.split(':')[-1]} {value}"
                                  for key, value in point["knobs"].items())
+                     + (f", seed {point['seed']}" if "seed" in point else "")
                      + f": {row['wallclock_s']:.2f} s, {errors}")
     pool_repeats(rows, sweep.metrics)
+    pool_realisations(rows, sweep.metrics)
     add_front_columns(rows, sweep.metrics, per_size=sweep.front_per_size)
     csv_path = output_dir / f"accuracy_{scene}.csv"
     png_path = output_dir / f"accuracy_{scene}.png"

@@ -3,6 +3,7 @@ resolution and accuracy), the Pareto front, and the Plummer force errors against
 independent direct summation."""
 
 import csv
+import math
 import subprocess
 import sys
 
@@ -121,6 +122,56 @@ def test_sweep_points_vary_one_knob_at_a_time():
     assert len(at) == sweep.repeats and at[-1] == same[-1] and at[0] < same[-1] - 1
 
 
+def test_every_point_runs_on_every_seed_in_turn():
+    sweep = accuracy.sweep_for("plummer")
+    points = accuracy.sweep_points(sweep)
+    alone = [p for p in points if p["seed"] == sweep.realisations[0]]
+    assert not any("realisation" in p for p in alone) and sweep.repeats == 0
+    assert all(p.get("realisation") for p in points if p not in alone)
+    assert "TimeIntegration:eta" not in alone[0]["knobs"]  # it does not bind (sweep comment)
+    # seed by seed: each point's runs are spread through the sweep
+    assert [p["seed"] for p in points] == [s for s in sweep.realisations for _ in alone]
+    for seed in sweep.realisations:
+        mine = [p for p in points if p["seed"] == seed]
+        assert [(p["size"], p["knobs"], p["default"]) for p in mine] == \
+            [(p["size"], p["knobs"], p["default"]) for p in alone]
+
+
+def realisation_rows(point_values, other_values, times=None):
+    rows = []
+    for values, kind in ((point_values, "run"), *((v, "realisation") for v in other_values)):
+        rows.append({"code": "galsph", "kind": kind, "N": 10, "Gravity:theta": values[0],
+                     "default_parameters": int(kind == "run"), "e": values[1],
+                     "wallclock_s": values[2]})
+    return rows
+
+
+def test_a_point_over_seeds_is_their_geometric_mean_and_median_time():
+    rows = realisation_rows((0.6, 1.0, 3.0), [(0.6, 4.0, 1.0), (0.6, 2.0, 2.0)])
+    rows += realisation_rows((0.4, 5.0, 9.0), [(0.4, 5.0, 9.0)])
+    rows.append({"code": "galsph", "kind": "force", "N": 10, "Gravity:theta": 0.6,
+                 "default_parameters": 1, "e": 7.0, "wallclock_s": 0.1})  # not a run
+    accuracy.pool_realisations(rows, ["e"])
+    assert rows[0]["e"] == pytest.approx(2.0) and rows[0]["e_single"] == 1.0
+    assert rows[0]["wallclock_s"] == 2.0 and rows[0]["wallclock_s_single"] == 3.0
+    assert rows[1]["e"] == 4.0 and rows[3]["e"] == pytest.approx(5.0) and rows[-1]["e"] == 7.0
+    accuracy.pool_realisations(rows, ["e"])  # idempotent (replot)
+    assert rows[0]["e"] == pytest.approx(2.0) and rows[0]["wallclock_s"] == 2.0
+
+
+def test_realisation_noise_is_the_standard_error_of_a_ratio_of_means():
+    # ln e about each point's mean: (-ln 2, ln 2) and (0, 0); pooled sigma^2 = 2 ln^2 2 / 2
+    rows = realisation_rows((0.6, 1.0, 1.0), [(0.6, 4.0, 1.0)])
+    rows += realisation_rows((0.4, 3.0, 1.0), [(0.4, 3.0, 1.0)])
+    noise = accuracy.realisation_noise(rows, ["e"])
+    assert noise["e"] == pytest.approx(math.expm1(math.log(2.0) * math.sqrt(2 / 2)))
+    assert noise["wallclock_s"] == 0.0
+    time_noise, error_noise = accuracy.front_noise(rows, ["e"])
+    assert time_noise == accuracy.TIME_NOISE and error_noise["e"] == pytest.approx(noise["e"])
+    accuracy.pool_realisations(rows, ["e"])  # pooling does not change the noise
+    assert accuracy.realisation_noise(rows, ["e"])["e"] == pytest.approx(noise["e"])
+
+
 def test_unknown_scene_is_named(capsys):
     from galsph.cli import main
 
@@ -155,7 +206,7 @@ def test_quick_sweep_rows_and_plot(quick_sweeps, scene):
         assert int(row["N"]) > 0
     assert sum(int(row["default"]) for row in rows) >= 1
     assert all(row["on_front"] in ("0", "1") for row in rows
-               if row["code"] == "galsph" and row["kind"] != "repeat")
+               if row["code"] == "galsph" and row["kind"] not in ("repeat", "realisation"))
     png = out / f"accuracy_{scene}.png"
     import matplotlib.image
 
