@@ -132,7 +132,7 @@ class Sweep:
     up to 2.4 times between seeds, while a 1e-6 move of one IC moves it by 1 %. The point's row
     is its run on the first seed, its time the median and its errors the geometric mean over
     the seeds (:func:`pool_realisations`); the other runs are ``realisation`` rows, and their
-    scatter is the noise of the point (:func:`measured_noise`)."""
+    scatter is the noise of the point (:func:`realisation_noise`)."""
 
 
 @dataclass(frozen=True)
@@ -152,8 +152,9 @@ EVRARD_END = 0.8
 RUN_CROSSINGS = 5.0
 """Length of the Plummer energy-drift runs, in half-mass crossing times."""
 PLUMMER_DT_MAX = 0.6737917314628 / 64
-"""The Plummer scene's dt_max (t_cross / 64): with it the longest steps are capped, so eta
-alone changes little; the sweep varies dt_max."""
+"""The Plummer scene's dt_max (t_cross / 64): it sets every particle's step (no gravity step
+sqrt(2 eta eps / |a|) is shorter at eta 0.0125 to 0.05, which gave bit-identical runs), so the
+sweep varies dt_max, not eta."""
 PLUMMER_SEEDS = (0, 1, 2, 3, 4)
 """The Plummer energy runs' IC realisations: the drift of one point varies by up to 2.4 times
 between them, so each point is judged by its geometric mean over these five."""
@@ -555,22 +556,30 @@ def _front_groups(rows: list[dict], metric: str, per_size: bool = False) -> list
 
 
 def measured_noise(rows: list[dict], metrics) -> dict:
-    """The relative spread of each measure, and of the wall time, over repeats of one run.
+    """The noise of each measure, and of the wall time, from the repeats of the default run.
 
     At each N that has ``repeat`` rows, the samples are the default run and its repeats (the
-    same parameters, the IC perturbed by :data:`PERTURBATION`); the spread is
-    (max - min) / median, and the noise of a measure is its largest spread over N. Keys: the
-    metrics and ``wallclock_s``; a measure without repeats is absent. Gravitational collapse
-    and N-body runs are chaotic, so a tiny change grows into a real spread of, e.g., the
-    energy error: two runs closer than it are equal as far as the sweep can tell.
+    same parameters, the IC perturbed by :data:`PERTURBATION`); sigma is the standard
+    deviation of ln(value) over these S samples, and the noise is
+    exp(sigma sqrt(1 + pi / (2 S))) - 1: one standard error of the ratio of one run (a knob's
+    point) to the median of S runs (the default's point), as :func:`realisation_noise` is for
+    two means over seeds. The largest over N; keys: the metrics and ``wallclock_s``; a
+    measure without repeats is absent. Gravitational collapse and N-body runs are chaotic,
+    so a tiny change grows into a real spread of, e.g., the energy error: two runs closer
+    than it are equal as far as the sweep can tell.
+
+    Not the range (max - min) / median, as before: the range grows with the number of
+    samples and is set by the one slowest run (a Sedov sweep's repeats of 3.6-3.8 s and one of
+    4.9 s gave 35 %), which let a run 16 % slower count as as fast.
     """
     noise = {}
     for default, repeats in _default_and_repeats(rows):
         for measure in ("wallclock_s", *metrics):
             values = np.array([_own(r, measure) for r in [default, *repeats]
                                if _finite(_own(r, measure))])
-            if len(values) >= 2 and np.median(values) > 0:
-                spread = float((values.max() - values.min()) / np.median(values))
+            if len(values) >= 2 and np.all(values > 0):
+                sigma = float(np.std(np.log(values), ddof=1))
+                spread = math.expm1(sigma * math.sqrt(1.0 + math.pi / (2 * len(values))))
                 noise[measure] = max(noise.get(measure, 0.0), spread)
     return noise
 

@@ -43,7 +43,7 @@ def test_joint_front_by_hand():
         accuracy.pareto_front(t, e, 0.1, 0.02).tolist()
 
 
-def test_noise_is_the_spread_of_the_repeats():
+def test_noise_is_one_standard_error_from_the_repeats():
     rows = [{"code": "galsph", "kind": "run", "N": 10, "default_parameters": 1,
              "wallclock_s": 1.0, "e": 1.0},
             {"code": "galsph", "kind": "repeat", "N": 10, "default_parameters": 0,
@@ -53,10 +53,20 @@ def test_noise_is_the_spread_of_the_repeats():
             {"code": "galsph", "kind": "run", "N": 10, "default_parameters": 0,
              "wallclock_s": 0.1, "e": 9.0}]  # another knob: not a sample
     noise = accuracy.measured_noise(rows, ["e"])
-    assert noise["wallclock_s"] == pytest.approx(0.3 / 1.1)
-    assert noise["e"] == pytest.approx(0.5 / 1.2)
+
+    def standard_error(values):  # of one run against the median of the three
+        return math.expm1(np.std(np.log(values), ddof=1) * math.sqrt(1 + math.pi / 6))
+
+    assert noise["wallclock_s"] == pytest.approx(standard_error([1.0, 1.3, 1.1]))
+    assert noise["e"] == pytest.approx(standard_error([1.0, 1.5, 1.2]))
     time_noise, error_noise = accuracy.front_noise(rows, ["e", "f"])
-    assert time_noise == pytest.approx(0.3 / 1.1) and error_noise["f"] == accuracy.ERROR_NOISE
+    assert time_noise == pytest.approx(noise["wallclock_s"])
+    assert error_noise["f"] == accuracy.ERROR_NOISE
+    # one slow repeat among steady runs: 35 % as a range (max - min) / median, 18 % as one
+    # standard error
+    slow = [dict(rows[0], wallclock_s=3.7)] + [dict(rows[1], wallclock_s=t)
+                                               for t in (3.6, 3.8, 4.9)]
+    assert accuracy.measured_noise(slow, [])["wallclock_s"] == pytest.approx(0.18, abs=0.01)
 
 
 def test_default_point_is_the_median_of_its_runs():
@@ -71,7 +81,9 @@ def test_default_point_is_the_median_of_its_runs():
     assert rows[1]["wallclock_s"] == 1.2  # another knob keeps its own
     accuracy.pool_repeats(rows, ["e"])  # idempotent (replot)
     assert rows[0]["wallclock_s"] == pytest.approx(1.05)
-    assert accuracy.measured_noise(rows, ["e"])["wallclock_s"] == pytest.approx(0.4 / 1.05)
+    own_and_repeats = np.log([1.4, 1.0, 1.1, 1.0])  # the noise uses each run's own time
+    assert accuracy.measured_noise(rows, ["e"])["wallclock_s"] == pytest.approx(
+        math.expm1(np.std(own_and_repeats, ddof=1) * math.sqrt(1 + math.pi / 8)))
 
 
 def test_repeat_perturbs_far_below_the_spacing_inside_the_box():
