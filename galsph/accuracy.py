@@ -52,12 +52,12 @@ timing and error noise into account when it flags points (``on_front_<metric>`` 
 The default run is repeated (``Sweep.repeats``: 3 times at each size with knobs; Evrard once,
 to keep its sweep within 15 minutes, as its errors barely move: under 1 % for moves of 1e-6 to
 1e-3 of the extent) with its IC moved by 1e-6 of its extent (:data:`PERTURBATION`), spread
-through that size's runs: the spread of these runs is the measured noise of each measure and
-of the wall time (:func:`measured_noise`), within which the fronts call two runs equal, and
-their medians are the default's point (:func:`pool_repeats`). Where one realisation of the
-IC does not decide (``Sweep.realisations``: the Plummer runs), every point is run on several
-IC seeds instead: its time is their median, its errors their geometric mean
-(:func:`pool_realisations`), and their scatter is the noise (:func:`realisation_noise`).
+through that size's runs: their scatter gives the measured noise of each measure and of
+the wall time (one standard error, :func:`measured_noise`), within which the fronts call two
+runs equal, and their medians are the default's point (:func:`pool_repeats`). Where one
+realisation of the IC does not decide (``Sweep.realisations``: the Plummer runs), every point
+is run on several IC seeds instead: its time is their median, its errors their geometric
+mean (:func:`pool_realisations`), and their scatter is the noise (:func:`realisation_noise`).
 
 Which front judges the defaults: where a scene has several error measures, the joint front of
 all of them (:func:`joint_pareto_front`, column ``on_front``). A longer time step gives the
@@ -124,8 +124,8 @@ class Sweep:
     continuum solution: then each N has its own front."""
     repeats: int = 3
     """Repeats of the default run, its IC moved by :data:`PERTURBATION`, at each of
-    ``knob_sizes``: their spread is the measured noise of every error and of the wall time
-    (:func:`measured_noise`)."""
+    ``knob_sizes``: their scatter gives the measured noise of every error and of the wall
+    time (:func:`measured_noise`)."""
     realisations: tuple = ()
     """IC seeds (``make_ic(seed=...)``) every point is run for, where one realisation of the IC
     does not decide a comparison: the Plummer energy drift of one set of parameters varies by

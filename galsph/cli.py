@@ -93,8 +93,8 @@ def command_accuracy(args):
     for metric, points in result["defaults_on_front"].items():
         verdict = ", ".join(f"N = {n}: {'on' if on else 'OFF'}" for n, on in points)
         print(f"defaults on the {metric} front: {verdict or '-'}")
-    print("noise the fronts allow (relative; the spread of the repeats or of the IC seeds, or "
-          "the floor): "
+    print("noise the fronts allow (relative; one standard error from the repeats or the IC "
+          "seeds, or the floor): "
           + ", ".join(f"{key} {value:.3g}" for key, value in result["noise"].items()))
     print(f"{result['seconds']:.0f} s in all (numba warm-up {result['warm_up_seconds']:.1f} s "
           f"not in any point)")
