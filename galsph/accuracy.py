@@ -578,10 +578,20 @@ def measured_noise(rows: list[dict], metrics) -> dict:
             values = np.array([_own(r, measure) for r in [default, *repeats]
                                if _finite(_own(r, measure))])
             if len(values) >= 2 and np.all(values > 0):
-                sigma = float(np.std(np.log(values), ddof=1))
-                spread = math.expm1(sigma * math.sqrt(1.0 + math.pi / (2 * len(values))))
+                spread = math.expm1(_log_sigma([values])
+                                    * math.sqrt(1.0 + math.pi / (2 * len(values))))
                 noise[measure] = max(noise.get(measure, 0.0), spread)
     return noise
+
+
+def _log_sigma(samples) -> float | None:
+    """The pooled standard deviation of ln(value) about each sample set's own mean (sets of
+    positive values, S_k - 1 degrees of freedom each); None without a degree of freedom."""
+    logs = [np.log(np.asarray(values, dtype=np.float64)) for values in samples]
+    dof = sum(len(v) - 1 for v in logs)
+    if dof < 1:
+        return None
+    return math.sqrt(sum(float(np.sum((v - v.mean()) ** 2)) for v in logs) / dof)
 
 
 def realisation_noise(rows: list[dict], metrics) -> dict:
@@ -599,13 +609,12 @@ def realisation_noise(rows: list[dict], metrics) -> dict:
     for n in sorted({point["N"] for point, _ in groups}):
         mine = [[point, *others] for point, others in groups if point["N"] == n]
         for measure in ("wallclock_s", *metrics):
-            logs = [np.log([_own(r, measure) for r in runs]) for runs in mine
-                    if all(_finite(_own(r, measure)) and _own(r, measure) > 0 for r in runs)]
-            dof = sum(len(v) - 1 for v in logs)
-            if dof < 1:
+            samples = [[_own(r, measure) for r in runs] for runs in mine]
+            samples = [v for v in samples if all(_finite(x) and x > 0 for x in v)]
+            sigma = _log_sigma(samples)
+            if sigma is None:
                 continue
-            sigma = math.sqrt(sum(float(np.sum((v - v.mean()) ** 2)) for v in logs) / dof)
-            seeds = min(len(v) for v in logs)
+            seeds = min(len(v) for v in samples)
             noise[measure] = max(noise.get(measure, 0.0), math.expm1(sigma * math.sqrt(2 / seeds)))
     return noise
 
@@ -677,8 +686,7 @@ def pool_repeats(rows: list[dict], metrics) -> None:
 def front_noise(rows: list[dict], metrics) -> tuple[float, dict]:
     """The timing noise and the error noise of each metric the fronts use: the measured
     spreads of :func:`measured_noise` and :func:`realisation_noise`, never below
-    :data:`TIME_NOISE` and
-    :data:`ERROR_NOISE`."""
+    :data:`TIME_NOISE` and :data:`ERROR_NOISE`."""
     noise = measured_noise(rows, metrics)
     for measure, value in realisation_noise(rows, metrics).items():
         noise[measure] = max(noise.get(measure, 0.0), value)

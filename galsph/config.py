@@ -60,9 +60,10 @@ PARAMETERS = {
         # galsph's group walk + quadrupole): theta 0.6 -> RMS |da|/|a| ~5.7e-4, 99th pct ~2.0e-3;
         # alpha 0.005 (with exact |a_old|) -> RMS ~3.1e-4, 99th pct ~7.8e-4. Geometric stays the
         # default: over whole runs (galsph accuracy plummer / evrard, energies by direct
-        # summation) neither criterion conserves energy better at every N (Plummer 1e4: theta
-        # 0.6 3.1e-6, alpha 0.005 3.9e-6; at 3e3: 1.2e-5 and 7.8e-6), and a one-off relative
-        # call needs a geometric pass first, so it costs more.
+        # summation) neither criterion conserves energy better at every N (Plummer, geometric
+        # means over five IC seeds: 1e4 theta 0.6 4.4e-6, alpha 0.005 3.9e-6; 3e3 8.3e-6 and
+        # 8.7e-6; Evrard: alpha 8-21 % worse at three of four N), and a one-off relative call
+        # needs a geometric pass first, so it costs more.
         "theta": (0.6, "-", "geometric opening angle"),
         "alpha": (0.005, "-", "relative criterion force tolerance (GADGET's ErrTolForceAcc)"),
         "softening_gas": (None, "length", "Plummer-equivalent softening of gas; "

@@ -19,8 +19,6 @@ import tempfile
 import time
 from pathlib import Path
 
-import numpy as np
-
 from galsph.io.snapshot import write_snapshot
 from galsph.scenes import evrard
 from galsph.simulation import Simulation

@@ -1,7 +1,6 @@
 """The block-step KDK leapfrog: second order, and block steps agree with one global step."""
 
 import numpy as np
-import pytest
 
 from galsph.scenes.plummer import sample_plummer
 from galsph.simulation import Simulation

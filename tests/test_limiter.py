@@ -2,8 +2,6 @@
 
 import numpy as np
 
-from galsph.scenes import evrard
-from galsph.io.snapshot import write_snapshot
 from galsph.simulation import LIMITER_LEVELS, Simulation
 from galsph.sph.limiter import min_neighbour_bin
 from galsph.tree import build_tree

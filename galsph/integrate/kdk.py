@@ -10,7 +10,6 @@ the velocity is constant between kicks. References: Springel 2005 §4 (GADGET-2)
 from __future__ import annotations
 
 import numba
-import numpy as np
 
 
 @numba.njit(parallel=True, cache=True)

@@ -46,8 +46,6 @@ Options (``galsph ic cold_collapse``): ``-n/--n-particles`` (4000), ``--seed`` (
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import h5py
 import numpy as np
 

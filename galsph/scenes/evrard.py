@@ -60,19 +60,19 @@ Recommended run (``make_ic`` writes it into the parameter layer)
 - ``Gravity: softening_gas`` (Plummer-equivalent) eps = 0.01 (1e4 / N)^{1/3}: see
   :func:`recommended_softening`.
 - ``SPH: kernel cubic_spline, gamma 5/3, viscosity_switch cullen_dehnen``, and ``neighbours``
-  32 (24 below 4000 particles, 48 from 18000: :func:`recommended_neighbours`). Chosen from
-  the accuracy sweep (``galsph accuracy evrard``; README "Accuracy against run time"): with
+  32 (24 below 4000 particles, 48 from 18000: :func:`recommended_neighbours`). Chosen from the
+  accuracy sweep (``galsph accuracy evrard``; README "Accuracy against run time"): with
   GADGET-2's fixed alpha 0.8 and 48 neighbours the t = 0.8 profile was 0.095 dex off at
-  N = 1e4, and either a lower alpha (0.4: 0.062 dex) or 32 neighbours (0.082 dex) was better
-  at no extra cost. The infall
-  is compressive but smooth, so a fixed alpha heats it before the shock arrives; the Cullen &
-  Dehnen switch (:mod:`galsph.sph.viscosity`) lets alpha fall there and rise in the accretion
-  shock. Fewer neighbours resolve the central cusp better (its density falls as 1/r down to a
-  few h) at more noise; the best number grows with N, as Zhu, Hernquist & Li (2015, ApJ 800,
-  6) predict (N_ngb ~ N^(1/2) for convergence): measured, 24 beats 32 at N = 2500 (0.080
-  against 0.085 dex), 32 beats 24 and 48 at 5e3 and 1e4, and 48 beats 32 at 2e4 (0.046
-  against 0.049 dex at the same cost within the noise). With the switch and 32 neighbours,
-  0.056 dex at N = 1e4 for the same cost. 32 is GADGET-2's usual DesNumNgb of 33 +- 1.
+  N = 1e4, and either a lower alpha (0.4: 0.062 dex) or 32 neighbours (0.082 dex) was better at
+  no extra cost. The infall is compressive but smooth, so a fixed alpha heats it before the
+  shock arrives; the Cullen & Dehnen switch (:mod:`galsph.sph.viscosity`) lets alpha fall there
+  and rise in the accretion shock. Fewer neighbours resolve the central cusp better (its
+  density falls as 1/r down to a few h) at more noise; the best number grows with N, as Zhu,
+  Hernquist & Li (2015, ApJ 800, 6) predict (N_ngb ~ N^(1/2) for convergence): measured, 24
+  beats 32 at N = 2500 (0.080 against 0.085 dex), 32 beats 24 and 48 at 5e3 and 1e4, and 48
+  beats 32 at 2e4 (0.046 against 0.049 dex at the same cost within the noise). With the switch
+  and 32 neighbours, 0.056 dex at N = 1e4 for the same cost. 32 is GADGET-2's usual DesNumNgb
+  of 33 +- 1.
 
 Comparison (:func:`compare`, shared by ``scripts/evrard_compare.py`` and the slow test)
 ---------------------------------------------------------------------------------------
