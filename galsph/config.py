@@ -48,6 +48,13 @@ PARAMETERS = {
         "energy_error_alarm": (None, "-", "stop the run when |dE/E0| exceeds this at a "
                                           "statistics time; default: no alarm"),
     },
+    "Physics": {
+        "gravity": (None, "-", "off, isolated or periodic; default: periodic when "
+                               "InitialConditions:periodic is set, else isolated"),
+        "hydro": (None, "-", "off or density_entropy; default: density_entropy when the IC "
+                             "holds gas, else off"),
+        "cosmology": (None, "-", "off or comoving; default: off"),
+    },
     "InitialConditions": {
         "periodic": (0, "0/1", "periodic box of size BoxSize from the IC header"),
         "cleanup_h_factors": (0, "0/1", "IC lengths carry factors of h: divide them out"),
@@ -75,7 +82,12 @@ PARAMETERS = {
     "SPH": {
         "kernel": ("cubic_spline", "-", "SPH kernel name (see galsph.sph.kernels.KERNELS)"),
         "neighbours": (None, "-", "neighbour number of the kernel mass; default per kernel"),
-        "CFL_condition": (0.15, "-", "Courant factor of the hydro step (h = support radius)"),
+        # dt = 2 C H / v_sig is GADGET-2's (CourantFac) and SWIFT's (CFL_condition) form, so a
+        # ported value means the same here; 0.075 is 0.15 H / v_sig, the step the accuracy
+        # sweeps chose (galsph accuracy sod / sedov / evrard, docs/accuracy.md)
+        "CFL_condition": (0.075, "-", "Courant factor C of the hydro step dt = 2 C H / "
+                                      "v_sig,max, H the kernel support radius (GADGET-2 "
+                                      "CourantFac, SWIFT CFL_condition: the same meaning)"),
         "viscosity_alpha": (0.8, "-", "artificial viscosity alpha (GADGET-2 signal velocity); "
                                       "with the cullen_dehnen switch: every particle's "
                                       "starting alpha"),
@@ -87,6 +99,11 @@ PARAMETERS = {
         "viscosity_alpha_min": (0.0, "-", "cullen_dehnen: smallest alpha"),
         "viscosity_length": (0.25, "-", "cullen_dehnen: alpha decays on h / (length v_sig)"),
         "h_tolerance": (1e-4, "-", "relative tolerance of the smoothing-length solve"),
+        "h_min": (0.0, "length", "smallest smoothing length (support radius); a particle "
+                                 "that wants less is held there, grad-h term 1 (SWIFT)"),
+        "h_max": (None, "length", "largest smoothing length (support radius); a particle "
+                                  "that wants more is held there, grad-h term 1 (SWIFT); "
+                                  "default: no limit"),
         "gamma": (5.0 / 3.0, "-", "adiabatic index"),
     },
     "Restarts": {
@@ -106,11 +123,19 @@ def default_parameters() -> dict:
             for section, keys in PARAMETERS.items()}
 
 
+#: Keys whose default is None ("derived") but whose values are words, not numbers.
+TEXT_SECTIONS = ("Physics",)
+
+
 def _coerce(section, key, value, source):
     default = PARAMETERS[section][key][0]
     if value is None:
         return None
     try:
+        if section in TEXT_SECTIONS:
+            # YAML 1.1 reads a bare off/on as a boolean: Physics:gravity:off means "off"
+            return {False: "off", True: "on"}.get(value, str(value)) \
+                if isinstance(value, bool) else str(value)
         if isinstance(default, str):
             return str(value)
         if isinstance(default, bool) or isinstance(default, int):

@@ -13,9 +13,11 @@ An N-body scene has ``n_gas == 0`` and allocates no gas fields at all (STYLE rul
 Fields (internal units, float64 unless stated)
 ----------------------------------------------
 Coordinates (N, 3), Velocities (N, 3), Masses (N,), ParticleIDs (N,) uint64, PartType (N,) int8,
-Softening (N,) Plummer-equivalent gravitational softening epsilon, Acceleration (N, 3),
-Potential (N,); gas only (n_gas,): InternalEnergy, Entropy (A = P / rho^gamma), Density,
-SmoothingLength (kernel support radius), and the per-step SPH state EntropyRate (dA/dt), GradH
+Softening (N,) Plummer-equivalent gravitational softening epsilon, Acceleration (N, 3) the total
+that the kicks use, Potential (N,), GravityAcceleration (N, 3) the gravitational part (kept
+apart for the relative opening criterion, as GADGET's GravAccel); gas only (n_gas,):
+InternalEnergy, Entropy (A = P / rho^gamma), Density, SmoothingLength (kernel support radius),
+and the per-step SPH state HydroAcceleration (n_gas, 3), EntropyRate (dA/dt), GradH
 (the grad-h factor f), VelocityDivergence, VelocityCurl, SignalVelocity (largest v_sig), ViscosityAlpha (the particle's
 artificial-viscosity alpha) and DensityTime (when its density pass last ran, for d(div v)/dt).
 """
@@ -37,7 +39,10 @@ ALL_TYPE_FIELDS = {
     "Softening": (None, np.float64),
     "Acceleration": (3, np.float64),
     "Potential": (None, np.float64),
+    "GravityAcceleration": (3, np.float64),
 }
+#: Per-step state of every type: not written to snapshots, kept for restart files.
+ALL_TYPE_STATE_FIELDS = ("GravityAcceleration",)
 GAS_FIELDS = {
     "InternalEnergy": (None, np.float64),
     "Entropy": (None, np.float64),
@@ -47,6 +52,7 @@ GAS_FIELDS = {
 #: Per-step SPH state: not written to snapshots (derived again from them), kept for the
 #: prediction of inactive particles and for restart files.
 GAS_STATE_FIELDS = {
+    "HydroAcceleration": (3, np.float64),
     "EntropyRate": (None, np.float64),
     "GradH": (None, np.float64),
     "VelocityDivergence": (None, np.float64),
@@ -94,7 +100,8 @@ class Particles:
     @property
     def snapshot_field_names(self) -> tuple:
         """The fields a snapshot stores (everything but the per-step SPH state)."""
-        return tuple(name for name in self.field_names if name not in GAS_STATE_FIELDS)
+        return tuple(name for name in self.field_names
+                     if name not in GAS_STATE_FIELDS and name not in ALL_TYPE_STATE_FIELDS)
 
     @property
     def field_names(self) -> tuple:

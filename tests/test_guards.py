@@ -4,7 +4,7 @@ bad gas ICs fail with a clear message; each run builds only the stages its physi
 import numpy as np
 import pytest
 
-import galsph.stages
+import galsph.sph.stage
 from galsph.config import ParameterError
 from galsph.errors import RunError
 from galsph.io.ic import read_ic
@@ -22,16 +22,16 @@ def write_scene(scene, path, **kwargs):
 
 def test_nan_mid_run_names_the_particle_and_keeps_the_last_good_state(tmp_path, monkeypatch):
     ic = write_scene(evrard, tmp_path / "evrard.hdf5", n_particles=1000)
-    original = galsph.stages.HydroStage.compute
+    original = galsph.sph.stage.HydroStage.compute
     calls = {"n": 0}
 
-    def poisoned(self, particles, tree, active, timers, velocities, entropy, time):
-        original(self, particles, tree, active, timers, velocities, entropy, time)
+    def poisoned(self, particles, tree, active, time, timers):
+        original(self, particles, tree, active, time, timers)
         calls["n"] += 1
         if calls["n"] == 6:
-            particles.Acceleration[active[3]] = np.nan
+            particles.HydroAcceleration[active[3]] = np.nan
 
-    monkeypatch.setattr(galsph.stages.HydroStage, "compute", poisoned)
+    monkeypatch.setattr(galsph.sph.stage.HydroStage, "compute", poisoned)
     out = tmp_path / "out"
     sim = Simulation.from_ic(ic, output_dir=out, verbose=False,
                              overrides=["TimeIntegration:time_end:0.2"])
@@ -74,7 +74,7 @@ def test_nbody_run_never_calls_sph_and_builds_no_gas_fields(tmp_path, monkeypatc
     def forbidden(*args, **kwargs):
         raise AssertionError("an N-body run must not call the SPH driver")
 
-    monkeypatch.setattr(galsph.stages.HydroStage, "compute", forbidden)
+    monkeypatch.setattr(galsph.sph.stage.HydroStage, "compute", forbidden)
     ic = write_scene(plummer, tmp_path / "plummer.hdf5", n_particles=300)
     sim = Simulation.from_ic(ic, verbose=False, overrides=["TimeIntegration:time_end:0.05"])
     sim.run()

@@ -2,7 +2,8 @@
 
 import numpy as np
 
-from galsph.simulation import LIMITER_LEVELS, Simulation
+from galsph.integrate.limiter import LIMITER_LEVELS
+from galsph.simulation import Simulation
 from galsph.sph.limiter import min_neighbour_bin
 from galsph.tree import build_tree
 

@@ -44,7 +44,8 @@ def test_sigterm_then_restart_is_bit_identical(tmp_path):
     assert run.returncode == 0, err
     assert "stopped at step" in out and restart_path(split).exists()
     assert not (split / "snapshot_0008.hdf5").exists()  # it really stopped halfway
-    resumed = subprocess.run(galsph("run", str(ic), "-o", str(split), "--restart"),
+    # the same command line plus --restart, as SWIFT and GADGET users resume
+    resumed = subprocess.run(galsph("run", str(ic), "-o", str(split), *settings, "--restart"),
                              capture_output=True, text=True)
     assert resumed.returncode == 0, resumed.stderr
     assert "resumed" in resumed.stdout
@@ -67,7 +68,39 @@ def test_stop_file_writes_a_restart_and_resume_finishes(tmp_path):
                                   "-P", "TimeIntegration:time_end:0.3"),
                            capture_output=True, text=True)
     assert first.returncode == 0 and "stop file" in first.stdout
-    second = subprocess.run(galsph("run", str(ic), "-o", str(out), "--restart"),
+    # a changed value that would break bit-identity is refused, naming the key
+    changed = subprocess.run(galsph("run", str(ic), "-o", str(out), "-P",
+                                    "TimeIntegration:time_end:0.3", "-P", "Gravity:theta:0.5",
+                                    "--restart"), capture_output=True, text=True)
+    assert changed.returncode == 2 and "Gravity:theta = 0.5" in changed.stderr
+    assert "Traceback" not in changed.stderr
+    lowered = subprocess.run(galsph("run", str(ic), "-o", str(out), "-P",
+                                    "TimeIntegration:time_end:0.2", "--restart"),
+                             capture_output=True, text=True)
+    assert lowered.returncode == 2 and "TimeIntegration:time_end" in lowered.stderr
+    second = subprocess.run(galsph("run", str(ic), "-o", str(out), "-P",
+                                   "TimeIntegration:time_end:0.3", "--restart"),
                             capture_output=True, text=True)
     assert second.returncode == 0, second.stderr
     assert "done:" in second.stdout and not (out / "stop").exists()
+
+
+def test_raised_time_end_extends_a_finished_run_bit_identically(tmp_path):
+    """A run to 0.2 resumed with time_end 0.4 ends where a run to 0.4 ends, bit for bit (both
+    have a synchronisation point at 0.2: snapshots every 0.1)."""
+    ic = tmp_path / "plummer.hdf5"
+    subprocess.run(galsph("ic", "plummer", "-n", "300", "-o", str(ic)), check=True)
+    settings = ["-P", "Snapshots:delta_time:0.1", "-P", "Restarts:enable:1"]
+    whole, split = tmp_path / "whole", tmp_path / "split"
+    subprocess.run(galsph("run", str(ic), "-o", str(whole), *settings,
+                          "-P", "TimeIntegration:time_end:0.4"), check=True, capture_output=True)
+    subprocess.run(galsph("run", str(ic), "-o", str(split), *settings,
+                          "-P", "TimeIntegration:time_end:0.2"), check=True, capture_output=True)
+    assert not (split / "snapshot_0004.hdf5").exists()
+    extended = subprocess.run(galsph("run", str(ic), "-o", str(split), *settings, "-P",
+                                     "TimeIntegration:time_end:0.4", "--restart"),
+                              capture_output=True, text=True)
+    assert extended.returncode == 0, extended.stderr
+    for index in range(5):
+        name = f"snapshot_{index:04d}.hdf5"
+        assert particle_data(whole / name) == particle_data(split / name), name

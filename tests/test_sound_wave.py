@@ -9,7 +9,7 @@ this test (a statement about the scheme, not about lattice noise) uses it.
 import numpy as np
 import pytest
 
-import galsph.stages
+import galsph.gravity.stage
 from galsph.config import resolve_parameters
 from galsph.particles import GAS, Particles
 from galsph.simulation import Simulation
@@ -55,7 +55,7 @@ def test_sound_wave_travels_at_the_sound_speed(monkeypatch, viscosity_alpha):
     def no_gravity(*args, **kwargs):
         raise AssertionError("a hydro-only run must not call the gravity walk")
 
-    monkeypatch.setattr(galsph.stages, "tree_gravity", no_gravity)
+    monkeypatch.setattr(galsph.gravity.stage, "tree_gravity", no_gravity)
     particles, box, k = sound_wave_particles()
     parameters = resolve_parameters(({
         "InternalUnitSystem": {"UnitLength_in_cgs": 1, "UnitMass_in_cgs": 1,
@@ -92,4 +92,4 @@ def test_sound_wave_travels_at_the_sound_speed(monkeypatch, viscosity_alpha):
     if viscosity_alpha == 0.0:
         # measured 4.9e-5 of the wave's energy over one period (1.6e-4 with viscosity on)
         assert energy_change < 5e-4
-    assert sim.hydro.calls > 0
+    assert sim.stage("hydro").calls > 0

@@ -72,4 +72,4 @@ def test_switch_keeps_alpha_in_bounds_and_conserves_energy(tmp_path):
     assert np.ptp(alpha) > 0.1  # it did respond to the flow
     assert np.all(fixed.particles.ViscosityAlpha == 0.8)
     assert fixed.energy_error < 1e-3 and switched.energy_error < 1e-3
-    assert switched.hydro.record()["viscosity"] == "signal_velocity_cullen_dehnen_balsara"
+    assert switched.stage("hydro").record()["viscosity"] == "signal_velocity_cullen_dehnen_balsara"

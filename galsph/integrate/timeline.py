@@ -147,8 +147,9 @@ class Timeline:
 
     def wake_up(self, indices, new_bins) -> np.ndarray:
         """End the running steps of ``indices`` early, at the first tick after now that fits
-        ``new_bins`` (Saitoh & Makino 2009). Returns the change of each step length (time,
-        <= 0): the caller corrects the half kick the particle got for its old step."""
+        ``new_bins`` (Saitoh & Makino 2009); their step starts stay. Returns the change of
+        each step length (time, <= 0): the caller corrects the half kick (and the drift)
+        the particle got for its old step (:mod:`galsph.integrate.limiter`)."""
         new_end = ((self.ti_current >> new_bins) + 1) << new_bins
         change = (new_end - self.ti_end[indices]) * self.tick
         self.ti_end[indices] = new_end
@@ -205,7 +206,15 @@ class Timeline:
         return self.dt_of_bin(bins)
 
     def state(self) -> dict:
-        """Everything needed to resume exactly (for restart files)."""
+        """Everything needed to resume exactly (for restart files and the run guards)."""
         return {"segment": self.segment, "segment_begin": self.segment_begin,
                 "ti_current": self.ti_current, "time_bin": self.time_bin.copy(),
                 "ti_begin": self.ti_begin.copy(), "ti_end": self.ti_end.copy()}
+
+    def restore(self, state: dict) -> None:
+        """Set the state :meth:`state` returned (arrays copied in place)."""
+        self.segment = int(state["segment"])
+        self.segment_begin = float(state["segment_begin"])
+        self.ti_current = int(state["ti_current"])
+        for name in ("time_bin", "ti_begin", "ti_end"):
+            getattr(self, name)[:] = state[name]

@@ -1,31 +1,53 @@
-"""Restart files: the full double-precision state of a run (DESIGN §3.2).
+"""Restart files and stopping a run cleanly (DESIGN §3.2).
 
-A restart file holds every particle array (including the per-step SPH state), the integer
-timeline (segment, tick, bins, step starts), the step counter, the output counters, the initial
-energy, the resolved parameters and physics, and the galsph version. Resuming from it continues
-the run bit for bit: the tree and every force are recomputed from identical inputs in the same
-order.
+Purpose
+-------
+A restart file holds every particle array (including the per-step state), the integer
+timeline (segment, tick, bins, step starts), the step counter, the output counters, the
+initial energy, the resolved parameters and physics, and the galsph version. Resuming from it
+continues the run bit for bit: the tree and every force are recomputed from identical inputs
+in the same order.
 
 Files live in ``OUTDIR/restart/``: ``restart.hdf5`` is written to a temporary name and renamed
 (atomic); the previous one is kept as ``restart.prev.hdf5``.
+
+A resumed run is started with the command line of the original run (``galsph run IC -o OUT
+[-p FILE] [-P ...] --restart``, as SWIFT and GADGET users pass their parameter file again):
+:func:`check_resume_parameters` compares the parameters it resolves with the stored ones and
+refuses only a changed value that would break bit-identity, naming the key. Keys that do not
+touch the particles (:data:`FREE_KEYS`) may change, and ``TimeIntegration: time_end`` may be
+raised to extend a run.
+
+:class:`StopControl` turns SIGTERM/SIGINT and a ``OUTDIR/stop`` file into a request to finish
+the current step, write a restart file and stop, and says when a periodic restart file is due
+(``Restarts: enable, delta_minutes``).
+
+Parameters read: ``Restarts: enable, delta_minutes``.
 """
 
 from __future__ import annotations
 
 import json
 import os
+import signal
 import tempfile
+import threading
+import time as wallclock
 from pathlib import Path
 
 import h5py
 import numpy as np
 
+from galsph.config import ParameterError
 from galsph.io.snapshot import public_file_mode
 from galsph.particles import Particles
 
 RESTART_NAME = "restart.hdf5"
 PREVIOUS_NAME = "restart.prev.hdf5"
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2
+#: Keys a resumed run may change: they touch no particle (names, restart cadence, an alarm).
+FREE_KEYS = {("Snapshots", "basename"), ("Restarts", "enable"), ("Restarts", "delta_minutes"),
+             ("Statistics", "energy_error_alarm")}
 
 
 def restart_path(output_dir) -> Path:
@@ -70,10 +92,82 @@ def read_restart(path):
     with h5py.File(path, "r") as restart:
         if int(restart.attrs["format_version"]) != FORMAT_VERSION:
             raise ValueError(f"{path}: restart format {restart.attrs['format_version']} is not "
-                             f"{FORMAT_VERSION}")
+                             f"{FORMAT_VERSION} (written by another galsph version)")
         scalars = json.loads(bytes(restart.attrs["scalars"]).decode())
         particles = Particles(int(restart.attrs["n_gas"]), int(restart.attrs["n_dm"]))
         for name in particles.field_names:
             setattr(particles, name, restart["Particles"][name][...])
         arrays = {name: restart["State"][name][...] for name in restart["State"]}
     return particles, arrays, scalars
+
+
+def check_resume_parameters(stored: dict, given: dict, time_now: float, source: str) -> dict:
+    """The parameters a resumed run uses: ``stored``, with the changes ``given`` may make.
+
+    Raises
+    ------
+    ParameterError
+        A changed key that would break bit-identity (named, with both values), or a
+        ``time_end`` at or before the current time.
+    """
+    resumed = json.loads(json.dumps(stored))
+    for section, keys in given.items():
+        for key, value in keys.items():
+            old = stored.get(section, {}).get(key)
+            if value == old or (section, key) in FREE_KEYS:
+                resumed[section][key] = value
+                continue
+            if (section, key) == ("TimeIntegration", "time_end") and value > old:
+                resumed[section][key] = value
+                continue
+            if (section, key) == ("TimeIntegration", "time_end"):
+                raise ParameterError(f"{source}: TimeIntegration:time_end = {value!r} is below "
+                                     f"the run's {old!r}; a resumed run may only raise it "
+                                     f"(the run is at t = {time_now:.10g})")
+            raise ParameterError(f"{source}: {section}:{key} = {value!r} differs from the "
+                                 f"run's {old!r}; changing it on --restart would break the "
+                                 f"bit-identity of the resumed run (only "
+                                 f"TimeIntegration:time_end may be raised, and "
+                                 + ", ".join(f"{s}:{k}" for s, k in sorted(FREE_KEYS))
+                                 + " may change)")
+    return resumed
+
+
+class StopControl:
+    """Stop requests (SIGTERM/SIGINT, a ``stop`` file) and the periodic restart clock."""
+
+    def __init__(self, parameters: dict, output_dir):
+        restarts = parameters["Restarts"]
+        self.enabled = bool(restarts["enable"])
+        self.interval = 60.0 * float(restarts["delta_minutes"])
+        self.output_dir = None if output_dir is None else Path(output_dir)
+        self.requested = None
+        self.last_restart = wallclock.perf_counter()
+        self._previous = {}
+
+    def __enter__(self):
+        if threading.current_thread() is threading.main_thread():
+            def request_stop(number, frame):
+                self.requested = signal.Signals(number).name
+            self._previous = {number: signal.signal(number, request_stop)
+                              for number in (signal.SIGTERM, signal.SIGINT)}
+        return self
+
+    def __exit__(self, *exc):
+        for number, handler in self._previous.items():
+            signal.signal(number, handler)
+        self._previous = {}
+        return False
+
+    def stop_requested(self) -> bool:
+        return bool(self.requested) or (self.output_dir is not None
+                                        and (self.output_dir / "stop").exists())
+
+    def restart_due(self) -> bool:
+        return self.enabled and wallclock.perf_counter() - self.last_restart >= self.interval
+
+    def restart_written(self) -> None:
+        self.last_restart = wallclock.perf_counter()
+
+    def reason(self) -> str:
+        return f"signal {self.requested}" if self.requested else "stop file"

@@ -123,9 +123,11 @@ def _check_particles(particles: Particles):
             raise ValueError(f"write_snapshot: particles.{name} has shape "
                              f"{np.shape(getattr(particles, name))}, expected {expected}")
     for name in particles.gas_field_names:
-        if np.shape(getattr(particles, name)) != (n_gas,):
+        width = GAS_FIELDS[name][0]
+        expected = (n_gas, width) if width else (n_gas,)
+        if np.shape(getattr(particles, name)) != expected:
             raise ValueError(f"write_snapshot: particles.{name} has shape "
-                             f"{np.shape(getattr(particles, name))}, expected ({n_gas},)")
+                             f"{np.shape(getattr(particles, name))}, expected {expected}")
 
 
 def _particle_datasets(particles: Particles, part_type: int):

@@ -1,0 +1,80 @@
+"""Run guards: stop a run that blows up with a diagnosis, and keep its last good state.
+
+Purpose
+-------
+After every step :func:`check_state` looks for NaN/inf in positions, velocities and the active
+particles' accelerations, and for non-positive (or non-finite) gas entropy, density and
+smoothing length; where ``Statistics: energy_error_alarm`` is set, it also stops a run whose
+energy error exceeds it. The error names the step, the time, the field and the particle (ID
+and index).
+
+:class:`StateBackup` keeps what a failing step falls back to: the fields a step changes
+(positions, velocities, accelerations, the gas state) in buffers allocated once, copied in
+place at the start of each step; masses, IDs, types and softenings never change during a run
+and are not copied. The simulation writes the restored state as a snapshot and a restart
+file, so nothing is lost.
+
+Parameters read (by the simulation): ``Statistics: energy_error_alarm``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from galsph.errors import RunError
+
+#: Fields no step changes (not backed up).
+CONSTANT_FIELDS = ("Masses", "ParticleIDs", "PartType", "Softening")
+POSITIVE_GAS_FIELDS = ("Entropy", "Density", "SmoothingLength")
+
+
+def check_state(particles, active, step: int, time: float) -> None:
+    """RunError naming the first particle with a non-finite or non-positive state."""
+    p = particles
+    checks = [("Coordinates", p.Coordinates, None), ("Velocities", p.Velocities, None),
+              ("Acceleration", p.Acceleration[active], active)]
+    if p.n_gas:
+        checks += [(name, getattr(p, name), None) for name in POSITIVE_GAS_FIELDS]
+    for name, values, index in checks:
+        bad = ~np.isfinite(values)
+        if values.ndim == 2:
+            bad = bad.any(axis=1)
+        if name in POSITIVE_GAS_FIELDS:
+            bad |= ~(values > 0)
+        if np.any(bad):
+            where = np.flatnonzero(bad)
+            i = where[0] if index is None else index[where[0]]
+            value = getattr(p, name)[i]
+            raise RunError(f"run guard at step {step}, t = {time:.10g}: {name} of particle "
+                           f"ID {int(p.ParticleIDs[i])} (index {i}) is {value}"
+                           + (f" ({where.size - 1} more particles)" if where.size > 1 else ""))
+
+
+def check_energy(energy_error: float, alarm, step: int, time: float) -> None:
+    """RunError when ``|dE/E0|`` exceeds ``Statistics: energy_error_alarm`` (if set)."""
+    if alarm is not None and energy_error > alarm:
+        raise RunError(f"run guard at step {step}, t = {time:.10g}: energy error |dE/E0| = "
+                       f"{energy_error:.3e} exceeds Statistics:energy_error_alarm = {alarm:g}")
+
+
+class StateBackup:
+    """The changing fields of the particles and the timeline, copied in place each step."""
+
+    def __init__(self, particles):
+        self.names = tuple(n for n in particles.field_names if n not in CONSTANT_FIELDS)
+        self.arrays = {name: np.empty_like(getattr(particles, name)) for name in self.names}
+        self.timeline = None
+        self.counters = None
+
+    def remember(self, particles, timeline, counters: dict) -> None:
+        for name in self.names:
+            np.copyto(self.arrays[name], getattr(particles, name))
+        self.timeline = timeline.state()
+        self.counters = dict(counters)
+
+    def restore(self, particles, timeline) -> dict:
+        """Put the remembered state back; returns the remembered counters."""
+        for name in self.names:
+            np.copyto(getattr(particles, name), self.arrays[name])
+        timeline.restore(self.timeline)
+        return self.counters

@@ -1,0 +1,111 @@
+"""The time-step limiter's rule (Saitoh & Makino 2009), in one place.
+
+Purpose
+-------
+Individual time steps break down in strong shocks running into cold gas: a particle on a long
+step does not notice the shock until its step ends. The rule: no gas particle's bin is more
+than :data:`LIMITER_LEVELS` above any of its SPH neighbours' (a factor 2**2 = 4 in step,
+DESIGN §2.4). After the active particles get their new bins,
+
+1. an active gas particle is capped at (smallest neighbour bin + LIMITER_LEVELS);
+2. an inactive gas particle whose neighbours now sit more than LIMITER_LEVELS below it is
+   **woken up**: its running step ends at the first tick after now that fits the allowed bin
+   (:meth:`galsph.integrate.timeline.Timeline.wake_up`), repeated (a cascade) until nobody
+   else wakes.
+
+A woken particle got, at the start of its step, half a kick for the old (longer) step and has
+drifted since with that velocity. Both are corrected, so that its state is the one it would
+have had on the shorter step from the start: the half kick by ``dt_half = change / 2``
+(velocity and every stage's kicked variable, e.g. the entropy), and the position by
+``change / 2 * a * (t - t_begin)`` (the drift with the corrected velocity; exact for the
+leapfrog, whose velocity is constant between kicks). ``change <= 0`` is the change of the step
+length. Durier & Dalla Vecchia (2012) showed that without the kick correction energy is not
+conserved.
+
+The neighbour search (smallest bin among ``r_ij < max(h_i, h_j)``) is
+:func:`galsph.sph.limiter.min_neighbour_bin` on the shared tree.
+
+References
+----------
+Saitoh & Makino (2009), ApJ 697, L99; Durier & Dalla Vecchia (2012), MNRAS 419, 465.
+
+Parameters read (by the simulation): ``TimeIntegration: limiter``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from galsph.integrate.kdk import wrap_into_box
+from galsph.sph.limiter import min_neighbour_bin
+
+#: A gas particle's bin stays within this many levels of its neighbours' (a factor 4 in step).
+LIMITER_LEVELS = 2
+
+
+def correct_woken(particles, timeline, woken, change, kick, box_size=None) -> None:
+    """Make the woken particles' state that of the shorter step from its start.
+
+    Parameters
+    ----------
+    particles : Particles
+    timeline : Timeline
+        Its ``ti_begin`` (unchanged by :meth:`~Timeline.wake_up`) gives the step starts.
+    woken : int array
+        Particles woken up.
+    change : float array
+        New minus old step length of each (<= 0).
+    kick : callable(indices, dt_half)
+        The integrator's kick of velocities and of every stage's kicked variables.
+    box_size : None or (3,) array
+        Periodic box (positions are wrapped back into it).
+    """
+    elapsed = (timeline.ti_current - timeline.ti_begin[woken]) * timeline.tick
+    half = 0.5 * change
+    particles.Coordinates[woken] += (half * elapsed)[:, None] * particles.Acceleration[woken]
+    if box_size is not None:
+        wrap_into_box(particles.Coordinates, box_size)
+    kick(woken, half)
+
+
+def limit_time_bins(particles, timeline, tree, active, kick, box_size=None,
+                    timers=None) -> int:
+    """Apply the rule after ``active`` got new bins; returns the number of particles woken.
+
+    Only particles that can break the rule are searched: an active particle more than
+    LIMITER_LEVELS above the smallest gas bin (capping), and for the wake-up, particles more
+    than LIMITER_LEVELS above the smallest *changed* bin, with only the changed particles as
+    neighbours (first the active ones, then those just woken), so most steps need no walk.
+    """
+    n_gas = particles.n_gas
+    active_gas = active[active < n_gas]
+    if not active_gas.size:
+        return 0
+    h = particles.SmoothingLength
+    bins = timeline.time_bin[:n_gas]  # a view: it follows every change below
+    capped = active_gas[bins[active_gas] > bins.min() + LIMITER_LEVELS]
+    if capped.size:
+        limit = min_neighbour_bin(tree, h, bins, n_gas, box_size,
+                                  targets=capped) + LIMITER_LEVELS
+        timeline.limit_bins(capped, limit[capped])
+    changed = np.zeros(n_gas, bool)
+    changed[active_gas] = True
+    is_active = changed.copy()
+    woken_total = 0
+    while True:
+        targets = np.flatnonzero(~is_active & (bins > bins[changed].min() + LIMITER_LEVELS))
+        if not targets.size:
+            break
+        limit = min_neighbour_bin(tree, h, bins, n_gas, box_size, targets=targets,
+                                  candidates=changed) + LIMITER_LEVELS
+        woken = targets[bins[targets] > limit[targets]]
+        if not woken.size:
+            break
+        change = timeline.wake_up(woken, limit[woken])
+        correct_woken(particles, timeline, woken, change, kick, box_size)
+        woken_total += woken.size
+        changed = np.zeros(n_gas, bool)
+        changed[woken] = True
+    if timers is not None and woken_total:
+        timers.add_count("limiter wake-ups", woken_total)
+    return woken_total

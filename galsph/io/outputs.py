@@ -1,0 +1,146 @@
+"""A run's outputs: the schedule of snapshots and statistics rows, and the text logs.
+
+Purpose
+-------
+DESIGN §3.2: snapshots ``OUTDIR/<basename>_NNNN.hdf5`` at ``Snapshots: time_first`` and every
+``delta_time`` after (or at the start and the end), ``statistics.txt`` rows every
+``Statistics: delta_time`` (default: the snapshot interval), one ``timesteps.txt`` row per
+step, ``timers.txt`` at the end and ``used_parameters.yml`` at the start. The output times are
+synchronisation points of the timeline (every particle is synchronised there), so the
+integrator asks :meth:`RunOutputs.sync_times` for them and, at each segment end,
+:meth:`RunOutputs.statistics_due` / :meth:`RunOutputs.snapshots_due`.
+
+A resumed run keeps its logs up to the restart's step and appends from there; an extended one
+(a raised ``time_end``) keeps the output times it had up to its old end and adds the later
+ones.
+
+Parameters read: ``Snapshots: basename, time_first, delta_time``, ``Statistics: delta_time``.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from galsph.config import write_parameter_file
+from galsph.integrate.timeline import output_times, synchronisation_points
+from galsph.statistics import (STATISTICS_COLUMNS, STATISTICS_UNITS, TIMESTEP_COLUMNS,
+                               TIMESTEP_UNITS, table_header)
+
+
+class RunOutputs:
+    """Output times, counters and log files of one run (``output_dir`` None: no files)."""
+
+    def __init__(self, parameters: dict, time_begin: float, time_end: float, output_dir=None,
+                 previous_end=None):
+        self.output_dir = None if output_dir is None else Path(output_dir)
+        self.basename = parameters["Snapshots"]["basename"]
+        self.time_begin, self.time_end = float(time_begin), float(time_end)
+        snapshots = parameters["Snapshots"]
+        self.snapshot_times = output_times(snapshots["time_first"], snapshots["delta_time"],
+                                           self.time_begin, self.time_end)
+        stats_delta = parameters["Statistics"]["delta_time"]
+        if stats_delta is None:
+            stats_delta = snapshots["delta_time"]
+        self.statistics_times = output_times(self.time_begin, stats_delta, self.time_begin,
+                                             self.time_end)
+        self.previous_end = previous_end
+        if previous_end is not None and previous_end < self.time_end:
+            # an extended run keeps the outputs (and so the segments) it had up to its old end
+            old = RunOutputs(parameters, time_begin, previous_end)
+            self.snapshot_times = np.concatenate(
+                (old.snapshot_times, self.snapshot_times[self.snapshot_times > previous_end]))
+            self.statistics_times = np.concatenate(
+                (old.statistics_times,
+                 self.statistics_times[self.statistics_times > previous_end]))
+        self.snapshot_index = 0
+        self.next_snapshot = 0
+        self.next_statistics = 0
+
+    # --- the schedule -------------------------------------------------------------------
+    def sync_times(self):
+        """Segment ends of the timeline: every output time and ``time_end``."""
+        extra = [] if self.previous_end is None else [self.previous_end]
+        return synchronisation_points(self.time_begin, self.time_end, self.snapshot_times,
+                                      self.statistics_times, extra)
+
+    def _due(self, times, index, time) -> bool:
+        span = self.time_end - self.time_begin
+        return index < len(times) and abs(times[index] - time) <= 1e-9 * span
+
+    def statistics_due(self, time) -> bool:
+        """Whether a statistics row is due at ``time`` (and count it)."""
+        due = self._due(self.statistics_times, self.next_statistics, time)
+        self.next_statistics += int(due)
+        return due
+
+    def snapshots_due(self, time) -> list:
+        """Paths of the snapshots due at ``time`` (counted; empty without an output dir)."""
+        paths = []
+        while self._due(self.snapshot_times, self.next_snapshot, time):
+            self.next_snapshot += 1
+            if self.output_dir is not None:
+                paths.append(self.output_dir / f"{self.basename}_{self.snapshot_index:04d}.hdf5")
+            self.snapshot_index += 1
+        return paths
+
+    def counters(self) -> dict:
+        return {"snapshot_index": self.snapshot_index, "next_snapshot": self.next_snapshot,
+                "next_statistics": self.next_statistics}
+
+    def set_counters(self, counters: dict) -> None:
+        self.snapshot_index = int(counters["snapshot_index"])
+        self.next_snapshot = int(counters["next_snapshot"])
+        self.next_statistics = int(counters["next_statistics"])
+
+    # --- the files ----------------------------------------------------------------------
+    def open_logs(self, parameters: dict, source: str, units_text: str, resume_step=None):
+        """Create the output directory and the logs (on resume: keep rows <= resume_step)."""
+        if self.output_dir is None:
+            return
+        self.output_dir.mkdir(parents=True, exist_ok=True)
+        if resume_step is not None:
+            truncate_log(self.output_dir / "statistics.txt", resume_step)
+            truncate_log(self.output_dir / "timesteps.txt", resume_step)
+            return
+        write_parameter_file(parameters, self.output_dir / "used_parameters.yml")
+        with open(self.output_dir / "statistics.txt", "w") as handle:
+            handle.write(table_header(STATISTICS_COLUMNS, STATISTICS_UNITS,
+                                      f"galsph statistics of {source}; {units_text}"))
+        with open(self.output_dir / "timesteps.txt", "w") as handle:
+            handle.write(table_header(TIMESTEP_COLUMNS, TIMESTEP_UNITS,
+                                      f"galsph time steps of {source}"))
+
+    def write_statistics_row(self, row: dict) -> None:
+        if self.output_dir is None:
+            return
+        with open(self.output_dir / "statistics.txt", "a") as handle:
+            handle.write(" ".join(f"{row[c]:d}" if c == "step" else f"{row[c]:.12e}"
+                                  for c in STATISTICS_COLUMNS) + "\n")
+
+    def write_timestep_row(self, step, time, dt, bin_min, bin_max, n_gas, n_dm, wall_ms):
+        if self.output_dir is None:
+            return
+        with open(self.output_dir / "timesteps.txt", "a") as handle:
+            handle.write(f"{step:d} {time:.12e} {dt:.6e} {bin_min:d} {bin_max:d} {n_gas:d} "
+                         f"{n_dm:d} {wall_ms:.3f}\n")
+
+    def write_timers(self, table: str) -> None:
+        if self.output_dir is not None:
+            with open(self.output_dir / "timers.txt", "w") as handle:
+                handle.write(table + "\n")
+
+
+def truncate_log(path, last_step):
+    """Keep a log's header and its rows up to ``last_step`` (a resumed run rewrites the rest)."""
+    path = Path(path)
+    if not path.exists():
+        return
+    kept = []
+    with open(path) as handle:
+        for line in handle:
+            if line.startswith("#") or int(line.split()[0]) <= last_step:
+                kept.append(line)
+    with open(path, "w") as handle:
+        handle.writelines(kept)

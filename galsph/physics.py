@@ -1,0 +1,126 @@
+"""What a run needs: the physics switches and the checks of the particles that enter a run.
+
+Purpose
+-------
+DESIGN §1: the physics a run does is three switches, each decided once when the simulation is
+built (STYLE rule 6: a switch decides what is built):
+
+- ``gravity``: ``off`` | ``isolated`` | ``periodic``;
+- ``hydro``: ``off`` | ``density_entropy``;
+- ``cosmology``: ``off`` | ``comoving``.
+
+They are the ``Physics`` parameter section (SWIFT users set them with ``-P
+Physics:gravity:off``, as SWIFT's ``--self-gravity``/``--hydro`` flags choose its physics). A
+key left unset (None) is derived: gravity is ``periodic`` when ``InitialConditions:periodic``
+is set and ``isolated`` otherwise, hydro is ``density_entropy`` when the IC holds gas,
+cosmology is ``off``. A galsph-written IC carries its scene's choices as ``Physics:<name>``
+attributes, which enter as a parameter layer below ``-p`` and ``-P``. An impossible choice is
+a :class:`~galsph.config.ParameterError` that says why.
+
+The border checks of a run's particles live here too: the per-type softening from the
+``Gravity`` section and the gas checks (positive thermal state, no coincident gas particles),
+so that bad input fails with the particle named, never deep inside numba.
+
+Parameters read: ``Physics: gravity, hydro, cosmology``, ``InitialConditions: periodic``,
+``Gravity: softening_gas, softening_dm``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from galsph.config import ParameterError
+from galsph.particles import DARK_MATTER, GAS, Particles
+
+PHYSICS_SWITCHES = {"gravity": ("off", "isolated", "periodic"),
+                    "hydro": ("off", "density_entropy"),
+                    "cosmology": ("off", "comoving")}
+
+
+def resolve_physics(particles: Particles, parameters: dict, source: str = "<arrays>") -> dict:
+    """The three switches from ``Physics`` (None: derived), checked for consistency.
+
+    Raises
+    ------
+    ParameterError
+        An unknown value, or a choice the particles or the box cannot run; the message names
+        the key and says why.
+    """
+    periodic = bool(parameters["InitialConditions"]["periodic"])
+    derived = {"gravity": "periodic" if periodic else "isolated",
+               "hydro": "density_entropy" if particles.n_gas else "off",
+               "cosmology": "off"}
+    physics = {}
+    for name, options in PHYSICS_SWITCHES.items():
+        value = parameters["Physics"][name]
+        if value is None:
+            value = derived[name]
+        if value not in options:
+            raise ParameterError(f"Physics:{name} = {value!r} is unknown; choose one of "
+                                 f"{', '.join(options)}")
+        physics[name] = value
+    if physics["hydro"] == "off" and particles.n_gas:
+        raise ParameterError(f"{source}: Physics:hydro is off but the IC holds "
+                             f"{particles.n_gas} gas particles (gas cannot move without "
+                             f"hydrodynamics; drop the key or remove the gas)")
+    if physics["hydro"] != "off" and not particles.n_gas:
+        raise ParameterError(f"{source}: Physics:hydro = {physics['hydro']} but the IC holds "
+                             f"no gas particles")
+    if physics["gravity"] == "periodic" and not periodic:
+        raise ParameterError("Physics:gravity = periodic needs a periodic box: set "
+                             "InitialConditions:periodic:1 (the box is the IC's BoxSize)")
+    if physics["gravity"] == "isolated" and periodic:
+        raise ParameterError("Physics:gravity = isolated in a periodic box "
+                             "(InitialConditions:periodic:1) would pull the box's images "
+                             "apart: choose Physics:gravity:off or periodic")
+    if physics["gravity"] == "periodic":
+        raise ParameterError("Physics:gravity = periodic (TreePM) is not built yet; run a "
+                             "periodic box with Physics:gravity:off (hydro only) or set "
+                             "InitialConditions:periodic:0")
+    if physics["cosmology"] != "off":
+        raise ParameterError("Physics:cosmology = comoving is not built yet")
+    return physics
+
+
+def assign_softening(particles: Particles, parameters: dict, source: str) -> None:
+    """Per-type Plummer-equivalent softening from ``Gravity: softening_gas/softening_dm``.
+
+    A parameter left at its default (None) keeps the IC's per-particle ``Softening``; if that is
+    missing too the run cannot start and the error says which parameter to set.
+    """
+    for part_type, key in ((GAS, "softening_gas"), (DARK_MATTER, "softening_dm")):
+        part = particles.type_slice(part_type)
+        if part.stop == part.start:
+            continue
+        value = parameters["Gravity"][key]
+        if value is not None:
+            if not value > 0:
+                raise ParameterError(f"Gravity:{key} must be positive, got {value}")
+            particles.Softening[part] = value
+        elif not np.all(particles.Softening[part] > 0):
+            raise ParameterError(f"{source}: no softening for the {key.split('_')[1]} "
+                                 f"particles: set Gravity:{key} (Plummer-equivalent, internal "
+                                 f"length units)")
+
+
+def check_gas(particles: Particles, source: str, flag_entropy: int) -> None:
+    """Bad gas ICs fail here with the particle named, not deep inside the SPH kernels."""
+    if not particles.n_gas:
+        return
+    ids = particles.ParticleIDs
+    thermal = particles.Entropy if flag_entropy else particles.InternalEnergy
+    name = "Entropy" if flag_entropy else "InternalEnergy"
+    bad = np.flatnonzero(~(thermal > 0))
+    if bad.size:
+        raise ParameterError(f"{source}: /PartType0/{name} must be positive: particle ID "
+                             f"{int(ids[bad[0]])} (index {bad[0]}) has {thermal[bad[0]]!r}"
+                             + (f" ({bad.size - 1} more)" if bad.size > 1 else ""))
+    positions = particles.Coordinates[: particles.n_gas]
+    order = np.lexsort(positions.T[::-1])
+    same = np.flatnonzero(np.all(positions[order[1:]] == positions[order[:-1]], axis=1))
+    if same.size:
+        a, b = order[same[0]], order[same[0] + 1]
+        raise ParameterError(f"{source}: gas particles ID {int(ids[a])} and {int(ids[b])} sit "
+                             f"at the same position {positions[a]} (SPH cannot separate "
+                             f"coincident particles)" + (f"; {same.size - 1} more pairs"
+                                                         if same.size > 1 else ""))

@@ -1,0 +1,191 @@
+"""The hydro stage: density-entropy SPH (Springel & Hernquist 2002) on the active gas (hooks of
+:mod:`galsph.stages`).
+
+Each ``compute``: the density pass (smoothing lengths at fixed kernel mass, density, grad-h
+factor, velocity divergence and curl) of the active gas, then the force pass (pressure
+gradient, artificial viscosity with the Balsara factor, dA/dt and the largest signal
+velocity). Inactive neighbours enter with their predicted state (``predict``: v and A at the
+current time from their half-step values; ``drift``: rho and h of homologous flow).
+
+The entropy A is the integrated variable. An IC gives u (unless ``Flag_Entropy_ICs``): A is
+set from u on the first density pass, which is the only density pass of the start-up, so the
+initial energy and the first snapshot see the same u.
+
+The artificial viscosity's alpha is per particle (``ViscosityAlpha``): fixed at
+``viscosity_alpha`` (GADGET-2) or raised in shocks by the Cullen & Dehnen switch
+(:mod:`galsph.sph.viscosity`), updated after each density pass.
+
+The Courant step is GADGET-2's and SWIFT's ``dt = 2 C H / v_sig,max`` (H the kernel support
+radius, C = ``CFL_condition``; Springel 2005, eq. 16).
+
+Parameters read: ``SPH: kernel, neighbours, CFL_condition, viscosity_alpha,
+viscosity_switch, viscosity_alpha_max, viscosity_alpha_min, viscosity_length, h_tolerance,
+h_min, h_max, gamma``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from galsph.errors import RunError
+from galsph.integrate.kdk import kick_scalar
+from galsph.sph.density import compute_density
+from galsph.sph.forces import balsara_factor, compute_hydro_forces
+from galsph.sph.kernels import kernel_by_name
+from galsph.sph.viscosity import check_switch_parameters, update_alpha
+from galsph.stages import Stage
+
+
+class HydroStage(Stage):
+    """Density-entropy SPH with grad-h terms on the active gas particles."""
+
+    name = "hydro"
+
+    def __init__(self, parameters: dict, box_size=None, flag_entropy: int = 0):
+        sph = parameters["SPH"]
+        self.kernel = kernel_by_name(sph["kernel"])
+        self.neighbours = float(sph["neighbours"] if sph["neighbours"] is not None
+                                else self.kernel.default_neighbours)
+        self.cfl = float(sph["CFL_condition"])
+        self.viscosity_alpha = float(sph["viscosity_alpha"])
+        self.viscosity_switch = sph["viscosity_switch"]
+        self.alpha_max = float(sph["viscosity_alpha_max"])
+        self.alpha_min = float(sph["viscosity_alpha_min"])
+        self.viscosity_length = float(sph["viscosity_length"])
+        check_switch_parameters(self.viscosity_switch, self.viscosity_alpha, self.alpha_max,
+                                self.alpha_min, self.viscosity_length)
+        self.h_tolerance = float(sph["h_tolerance"])
+        self.h_min = float(sph["h_min"])
+        self.h_max = np.inf if sph["h_max"] is None else float(sph["h_max"])
+        if not 0 <= self.h_min < self.h_max:
+            raise ValueError(f"SPH:h_min ({self.h_min}) and SPH:h_max ({self.h_max}) must "
+                             f"satisfy 0 <= h_min < h_max")
+        self.gamma = float(sph["gamma"])
+        self.box_size = None if box_size is None else np.asarray(box_size, float)
+        self.flag_entropy = int(flag_entropy)
+        self._entropy_pending = False  # set by start(): A from the IC's u on the first pass
+        self.calls = 0
+        self._velocities = self._entropy = None
+
+    # --- thermodynamics -----------------------------------------------------------------
+    def internal_energy(self, particles):
+        """u = A rho^(gamma - 1) / (gamma - 1) of every gas particle."""
+        return particles.Entropy * particles.Density ** (self.gamma - 1) / (self.gamma - 1)
+
+    def prepare_output(self, particles):
+        particles.InternalEnergy[:] = self.internal_energy(particles)
+
+    # --- hooks --------------------------------------------------------------------------
+    def start(self, particles, time):
+        """Every gas particle's starting alpha, and its first density time."""
+        alpha = self.viscosity_alpha
+        if self.viscosity_switch == "cullen_dehnen":
+            alpha = min(max(alpha, self.alpha_min), self.alpha_max)
+        particles.ViscosityAlpha[:] = alpha
+        particles.DensityTime[:] = time
+        self._entropy_pending = not self.flag_entropy
+
+    def predict(self, particles, offset):
+        """v and A at the current time: the leapfrog keeps them at the middle of each step,
+        so the state at t is v + a (t - t_mid) (the same for A), exact at a step's end."""
+        self._velocities = particles.Velocities + particles.Acceleration * offset[:, None]
+        self._entropy = particles.Entropy + particles.EntropyRate * offset[: particles.n_gas]
+
+    def drift(self, particles, dt):
+        """Predicted density and h of the gas (exact for homologous flow, GADGET-2); the
+        active particles get theirs recomputed in the density pass."""
+        expansion = np.exp(particles.VelocityDivergence * dt)
+        particles.Density /= expansion
+        particles.SmoothingLength *= np.cbrt(expansion)
+
+    def kick_extra(self, particles, indices, dt_half):
+        gas = indices < particles.n_gas
+        kick_scalar(particles.Entropy, particles.EntropyRate, indices[gas], dt_half[gas])
+
+    def add_acceleration(self, particles, active):
+        gas = active[active < particles.n_gas]
+        particles.Acceleration[gas] += particles.HydroAcceleration[gas]
+
+    def compute(self, particles, tree, active, time, timers):
+        """SPH accelerations (``HydroAcceleration``) and dA/dt of the active gas."""
+        self.calls += 1
+        active_gas = active[active < particles.n_gas]
+        if active_gas.size == 0:
+            return
+        div_old = particles.VelocityDivergence[active_gas].copy()
+        self.compute_density(particles, tree, active_gas, timers)
+        entropy = self._entropy
+        if self._entropy_pending:
+            # the IC gave u: A from it with this (the start-up's only) density pass
+            self._entropy_pending = False
+            particles.Entropy[:] = ((self.gamma - 1) * particles.InternalEnergy
+                                    / particles.Density ** (self.gamma - 1))
+            entropy = particles.Entropy
+        pressure = entropy * particles.Density ** self.gamma
+        sound_speed = np.sqrt(self.gamma * pressure / particles.Density)
+        self.update_viscosity(particles, active_gas, div_old, sound_speed, time, timers)
+        # alpha_i F_i per particle, so the pair factor is (alpha_i F_i + alpha_j F_j) / 2
+        balsara = particles.ViscosityAlpha * balsara_factor(
+            particles.VelocityDivergence, particles.VelocityCurl, sound_speed,
+            particles.SmoothingLength)
+        with timers("sph forces"):
+            result = compute_hydro_forces(
+                tree, particles.Coordinates, self._velocities, particles.Masses,
+                particles.SmoothingLength, particles.Density, particles.GradH, pressure,
+                sound_speed, balsara, active_gas, particles.n_gas, self.kernel.id,
+                1.0, self.gamma, box_size=self.box_size)
+        particles.HydroAcceleration[active_gas] = result.acceleration
+        particles.EntropyRate[active_gas] = result.entropy_rate
+        particles.SignalVelocity[active_gas] = result.max_signal_velocity
+        timers.add_count("sph force pairs", int(result.pair_count))
+
+    def timestep(self, particles, active):
+        """Courant step 2 C H / max v_sig (H the kernel support radius); DM gets no limit."""
+        dt = np.full(len(active), np.inf)
+        gas = active < particles.n_gas
+        i = active[gas]
+        with np.errstate(divide="ignore"):
+            dt[gas] = 2.0 * self.cfl * particles.SmoothingLength[i] / particles.SignalVelocity[i]
+        return dt
+
+    def record(self) -> dict:
+        return {"scheme": "density_entropy_sph_gradh", "kernel": self.kernel.name,
+                "neighbours": self.neighbours,
+                "viscosity": ("gadget2_signal_velocity_balsara"
+                              if self.viscosity_switch == "balsara"
+                              else "signal_velocity_cullen_dehnen_balsara")}
+
+    # --- the passes ---------------------------------------------------------------------
+    def compute_density(self, particles, tree, active_gas, timers):
+        """Smoothing lengths, densities and grad-h factors of the active gas."""
+        with timers("sph density"):
+            result = compute_density(tree, particles.Coordinates, self._velocities,
+                                     particles.Masses, particles.SmoothingLength, active_gas,
+                                     particles.n_gas, self.kernel.id, self.neighbours,
+                                     h_tolerance=self.h_tolerance, box_size=self.box_size,
+                                     h_min=self.h_min, h_max=self.h_max)
+        if not np.all(result.converged):
+            failed = np.flatnonzero(~result.converged)[:5]
+            ids = ", ".join(str(int(i)) for i in particles.ParticleIDs[active_gas[failed]])
+            lengths = ", ".join(f"{h:.3g}" for h in result.smoothing_length[failed])
+            raise RunError(f"smoothing length did not converge for gas particle(s) ID {ids} "
+                           f"(h = {lengths}; SPH:h_min = {self.h_min:g}, SPH:h_max = "
+                           f"{self.h_max:g})")
+        particles.SmoothingLength[active_gas] = result.smoothing_length
+        particles.Density[active_gas] = result.density
+        particles.GradH[active_gas] = result.grad_h
+        particles.VelocityDivergence[active_gas] = result.div_v
+        particles.VelocityCurl[active_gas] = result.curl_v
+        timers.add_count("sph density neighbours", int(np.sum(result.n_neighbours)))
+
+    def update_viscosity(self, particles, active_gas, div_old, sound_speed, time, timers):
+        """The Cullen & Dehnen alpha of the active gas after their density pass (a no-op for
+        ``balsara``): d(div v)/dt from the previous pass."""
+        if self.viscosity_switch == "cullen_dehnen":
+            with timers("sph viscosity switch"):
+                update_alpha(particles.ViscosityAlpha, active_gas, div_old,
+                             particles.VelocityDivergence[active_gas],
+                             time - particles.DensityTime[active_gas],
+                             particles.SmoothingLength, particles.SignalVelocity, sound_speed,
+                             self.alpha_max, self.alpha_min, self.viscosity_length)
+        particles.DensityTime[active_gas] = time
