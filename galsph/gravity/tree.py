@@ -123,7 +123,8 @@ def _grow(buffer, needed):
 def _particle_sum(xi, yi, zi, hi, pbuf, n_p):
     """Softened sum over the particle part of an interaction list (per unit G).
 
-    Rows of ``pbuf``: x, y, z, m, h. Returns (ax, ay, az, phi)."""
+    Rows of ``pbuf``: x, y, z, m, h. Returns (ax, ay, az, phi). A pair at r = 0 with zero
+    softening (the target itself) is skipped."""
     ax = 0.0
     ay = 0.0
     az = 0.0
@@ -137,8 +138,13 @@ def _particle_sum(xi, yi, zi, hi, pbuf, n_p):
         dx = xi - px[j]
         dy = yi - py[j]
         dz = zi - pz[j]
-        r = np.sqrt(dx * dx + dy * dy + dz * dz)
+        r2 = dx * dx + dy * dy + dz * dz
         h = max(hi, ph[j])
+        if r2 == 0.0 and h == 0.0:
+            # the target itself (or a coincident particle) without softening: no force, no
+            # potential, guarded here so no 1/0 reaches the fast-math sums
+            continue
+        r = np.sqrt(r2)
         m = pm[j]
         mf = m * softened_force_factor(r, h)
         ax -= mf * dx
@@ -282,7 +288,10 @@ def _interaction_list(records, links, positions, masses, softening, bx0, by0, bz
                     dx = max(bx0 - x, 0.0, x - bx1)
                     dy = max(by0 - y, 0.0, y - by1)
                     dz = max(bz0 - z, 0.0, z - bz1)
-                    if dx * dx + dy * dy + dz * dz >= h * h:
+                    d2 = dx * dx + dy * dy + dz * dz
+                    # d2 > 0: outside the group's box, so r > 0 for every target (with zero
+                    # softening the group's own particles stay in the guarded particle list)
+                    if d2 >= h * h and d2 > 0.0:
                         # Newtonian for every target of the group: a point-mass "node"
                         # (vectorised loop instead of the branchy softened one).
                         nbuf[0, n_n] = x

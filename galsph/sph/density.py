@@ -25,11 +25,14 @@ For every active gas particle i (DESIGN §2.3, density-entropy SPH):
 Only gas particles (index < n_gas) are neighbours; dark matter in the tree is ignored.
 ``n_neighbours`` counts gas within r < h_i, the particle itself included.
 
-A particle whose h reaches ``h_max`` or ``h_min`` with the kernel-mass condition still unmet,
-that needs more than :data:`MAX_ITERATIONS` evaluations, or (periodic) whose h reaches half
-the shortest box side (minimum image no longer holds), gets ``converged = False`` (its
-values are those at the last h evaluated; the caller decides what to do). A particle with no
-neighbour but itself inside h has 1 + (h/3rho) d rho/dh = 0 and f = inf.
+A particle whose h reaches ``h_max`` or ``h_min`` (``SPH: h_min, h_max``) with the
+kernel-mass condition still unmet is held there, with f = 1 (its h no longer follows its
+density; SWIFT ignores the changing-kernel term at h_max the same way). One that needs more
+than :data:`MAX_ITERATIONS` evaluations, or (periodic) whose h reaches half the shortest box
+side (minimum image no longer holds), gets ``converged = False`` (its values are those at the
+last h evaluated; the caller decides what to do). The grad-h factor is guarded: a particle
+with no neighbour but itself gets f = 1 (its 1 + (h/3rho) d rho/dh is exactly 0), and the
+divisor is at least :data:`GRAD_H_DENOMINATOR_MIN`.
 
 References
 ----------
@@ -49,13 +52,18 @@ import numba
 import numpy as np
 from numba import njit, prange
 
-from galsph.sph.kernels import FASTMATH, kernel_w_dw
+from galsph.sph.kernels import FASTMATH, kernel_dw_dr, kernel_w_dw
 from galsph.sph.neighbours import (DEFAULT_GROUP_SIZE, gather_candidates, minimum_image,
                                    node_reach, prepare_targets, tree_order_field,
                                    validate_common)
 
 #: Most kernel-sum evaluations per particle before it is reported unconverged.
 MAX_ITERATIONS = 100
+#: Smallest 1 + (h / 3 rho) d rho / dh the grad-h factor divides by (so f <= 10). It tends to 0
+#: for a particle whose density is all self-contribution (rho ~ h^-3); in the Evrard IC
+#: (N = 5000, 32 neighbours) f is within [0.997, 1.30], a divisor above 0.77, so the guard
+#: acts only on particles with almost no neighbours, where the grad-h expansion fails anyway.
+GRAD_H_DENOMINATOR_MIN = 0.1
 #: Search radius of a re-gathered candidate list, in units of the largest h it must cover.
 REGATHER_FACTOR = 1.1
 
@@ -77,7 +85,7 @@ class DensityResult(NamedTuple):
     n_neighbours : (M,) int64
         Gas particles with r_ij < h_i, self included.
     converged : (M,) bool
-        False where h hit h_min / h_max or the iteration limit.
+        False where h hit the iteration limit (True where it is held at h_min / h_max).
     """
 
     smoothing_length: np.ndarray
@@ -127,7 +135,7 @@ def _solve_smoothing_length(kernel_id, r_list, m_list, n, target, h, lo, hi, rea
     holds every neighbour within ``reach``, so only h <= reach can be evaluated. Returns
     ``(h, lo, hi, status, iterations)``: status 0 converged (the last correction was below
     ``tol * h``; h <= reach), 1 needs a list with reach >= h (h not yet evaluated), 2 failed
-    (h_min / h_max / iteration limit)."""
+    (iteration limit), 3 held at h_min / h_max (the kernel-mass condition unmet there)."""
     while True:
         if iterations >= MAX_ITERATIONS:
             return h, lo, hi, 2, iterations
@@ -139,11 +147,11 @@ def _solve_smoothing_length(kernel_id, r_list, m_list, n, target, h, lo, hi, rea
         if residual < 0.0:
             lo = h
             if h >= h_max:
-                return h, lo, hi, 2, iterations
+                return h, lo, hi, 3, iterations
         else:
             hi = h
             if h <= h_min:
-                return h, lo, hi, 2, iterations
+                return h, lo, hi, 3, iterations
         h_new = h - residual / slope if slope > 0.0 else np.nan
         if not (lo < h_new < hi):
             if hi == np.inf:
@@ -258,13 +266,15 @@ def _density_groups(positions, velocities, masses, particle_reach, reach, box_mi
                     kernel_id, t_h[t], positions[k, 0], positions[k, 1], positions[k, 2],
                     velocities[k, 0], velocities[k, 1], velocities[k, 2], cand, n_c,
                     box_size, half)
+                if t_status[t] == 3:
+                    f = 1.0  # held at h_min / h_max: h no longer follows rho (SWIFT)
                 h_out[s] = t_h[t]
                 rho_out[s] = rho
                 f_out[s] = f
                 div_out[s] = div_v
                 curl_out[s] = curl_v
                 n_out[s] = n_ngb_found
-                converged_out[s] = t_status[t] == 0
+                converged_out[s] = t_status[t] == 0 or t_status[t] == 3
 
 
 @njit(cache=True, fastmath=FASTMATH, error_model="numpy")
@@ -311,7 +321,7 @@ def _final_sums(kernel_id, h, xi, yi, zi, vxi, vyi, vzi, cand, n_c, box_size, ha
         n_found += 1
         if r > 0.0:
             # grad_i W_ij = (r_ij / r) dW/dr; g = m_j dW/dr / r
-            g = m * kernel_gradient_over_r(kernel_id, r, h)
+            g = m * (kernel_dw_dr(kernel_id, r, h) / r)
             dvx = vxi - cand[3, c]
             dvy = vyi - cand[4, c]
             dvz = vzi - cand[5, c]
@@ -319,19 +329,13 @@ def _final_sums(kernel_id, h, xi, yi, zi, vxi, vyi, vzi, cand, n_c, box_size, ha
             curl_x += g * (dvy * dz - dvz * dy)
             curl_y += g * (dvz * dx - dvx * dz)
             curl_z += g * (dvx * dy - dvy * dx)
-    f = 1.0 / (1.0 + h * drho_dh / (3.0 * rho))
+    if n_found > 1:
+        f = 1.0 / max(1.0 + h * drho_dh / (3.0 * rho), GRAD_H_DENOMINATOR_MIN)
+    else:
+        f = 1.0  # no neighbour but itself: rho = m W(0, h), no grad-h term (SWIFT)
     scale = f / rho
     curl = scale * np.sqrt(curl_x * curl_x + curl_y * curl_y + curl_z * curl_z)
     return rho, drho_dh, f, -scale * div_sum, curl, n_found
-
-
-@njit(cache=True, fastmath=FASTMATH, error_model="numpy")
-def kernel_gradient_over_r(kernel_id, r, h):
-    """``(dW/dr) / r`` so that ``grad_i W_ij = r_ij (dW/dr) / r`` (Springel 2005, eq. 7)."""
-    inv_h = 1.0 / h
-    _, dw = kernel_w_dw(kernel_id, r * inv_h)
-    inv_h2 = inv_h * inv_h
-    return dw * inv_h2 * inv_h2 / r
 
 
 def compute_density(tree, positions, velocities, masses, smoothing_length, active, n_gas,
@@ -361,7 +365,8 @@ def compute_density(tree, positions, velocities, masses, smoothing_length, activ
     box_size : None or float or (3,) array_like, optional
         Periodic box lengths (None: open boundaries).
     h_min, h_max : float, optional
-        Bounds of h (defaults 0 and inf); reaching one unconverged gives converged=False.
+        Bounds of h (defaults 0 and inf); a particle that wants more (less) is held at the
+        bound with f = 1.
     group_size : int, optional
         Largest number of tree particles sharing one neighbour walk (speed only).
 
