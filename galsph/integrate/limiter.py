@@ -10,8 +10,8 @@ DESIGN §2.4). After the active particles get their new bins,
 1. an active gas particle is capped at (smallest neighbour bin + LIMITER_LEVELS);
 2. an inactive gas particle whose neighbours now sit more than LIMITER_LEVELS below it is
    **woken up**: its running step ends at the first tick after now that fits the allowed bin
-   (:meth:`galsph.integrate.timeline.Timeline.wake_up`), repeated (a cascade) until nobody
-   else wakes.
+   (:meth:`galsph.integrate.timeline.Timeline.wake_up`); an active one next to a woken one is
+   capped again; repeated (a cascade) until no bin changes.
 
 A woken particle got, at the start of its step, half a kick for the old (longer) step and has
 drifted since with that velocity. Both are corrected, so that its state is the one it would
@@ -73,9 +73,10 @@ def limit_time_bins(particles, timeline, tree, active, kick, box_size=None,
     """Apply the rule after ``active`` got new bins; returns the number of particles woken.
 
     Only particles that can break the rule are searched: an active particle more than
-    LIMITER_LEVELS above the smallest gas bin (capping), and for the wake-up, particles more
+    LIMITER_LEVELS above the smallest gas bin (capping), and for the cascade, particles more
     than LIMITER_LEVELS above the smallest *changed* bin, with only the changed particles as
-    neighbours (first the active ones, then those just woken), so most steps need no walk.
+    neighbours (first the active ones, then those just woken or capped), so most steps need
+    no walk.
     """
     n_gas = particles.n_gas
     active_gas = active[active < n_gas]
@@ -93,19 +94,24 @@ def limit_time_bins(particles, timeline, tree, active, kick, box_size=None,
     is_active = changed.copy()
     woken_total = 0
     while True:
-        targets = np.flatnonzero(~is_active & (bins > bins[changed].min() + LIMITER_LEVELS))
+        targets = np.flatnonzero(bins > bins[changed].min() + LIMITER_LEVELS)
         if not targets.size:
             break
         limit = min_neighbour_bin(tree, h, bins, n_gas, box_size, targets=targets,
                                   candidates=changed) + LIMITER_LEVELS
-        woken = targets[bins[targets] > limit[targets]]
-        if not woken.size:
+        over = targets[bins[targets] > limit[targets]]
+        if not over.size:
             break
-        change = timeline.wake_up(woken, limit[woken])
-        correct_woken(particles, timeline, woken, change, kick, box_size)
-        woken_total += woken.size
+        # an active particle's step starts now and has had no kick yet: it is only capped
+        capped = over[is_active[over]]
+        timeline.limit_bins(capped, limit[capped])
+        woken = over[~is_active[over]]
+        if woken.size:
+            change = timeline.wake_up(woken, limit[woken])
+            correct_woken(particles, timeline, woken, change, kick, box_size)
+            woken_total += woken.size
         changed = np.zeros(n_gas, bool)
-        changed[woken] = True
+        changed[over] = True
     if timers is not None and woken_total:
         timers.add_count("limiter wake-ups", woken_total)
     return woken_total
