@@ -55,23 +55,24 @@ def command_parameters(args):
 
 
 def command_plot(args):
-    from galsph.analysis import plots
+    from galsph.analysis.figures import plot_energy, plot_profiles
+    from galsph.analysis.maps import plot_map
 
     try:
         if args.figure == "map":
-            plots.plot_map(args.snapshot, quantity=args.quantity, axis=args.axis,
-                           output=args.output, width=args.width, pixels=args.pixels)
+            plot_map(args.snapshot, quantity=args.quantity, axis=args.axis,
+                     output=args.output, width=args.width, pixels=args.pixels)
         elif args.figure == "profiles":
-            plots.plot_profiles(args.outdir, args.output)
+            plot_profiles(args.outdir, args.output)
         else:
-            plots.plot_energy(args.outdir, args.output)
+            plot_energy(args.outdir, args.output)
     except (ValueError, OSError) as error:  # bad file or field: said by name, no traceback
         raise ParameterError(str(error)) from None
     print(f"galsph plot {args.figure}: wrote {args.output}")
 
 
 def command_movie(args):
-    from galsph.analysis.plots import make_movie
+    from galsph.analysis.movie import make_movie
 
     try:
         result = make_movie(args.outdir, args.output, quantity=args.quantity, axis=args.axis,

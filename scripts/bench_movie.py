@@ -5,9 +5,9 @@
 A synthetic Plummer sphere of gas (scale radius 1 kpc, 1e10 Msun, equal masses, h the kernel
 support radius of 48 neighbours at the local analytic density, u from the Plummer isothermal
 estimate; galsph's default units) is turned about the x axis by 3.6 degrees per frame and each
-frame is made with the functions :func:`galsph.analysis.plots.make_movie` uses:
-:func:`~galsph.analysis.plots.frame_grid` (the numba projection) and
-:func:`~galsph.analysis.plots.frame_image` (a palette image), over the field of view holding
+frame is made with the functions :func:`galsph.analysis.movie.make_movie` uses:
+:func:`~galsph.analysis.maps.frame_grid` (the numba projection) and
+:func:`~galsph.analysis.movie.frame_image` (a palette image), over the field of view holding
 99 % of the mass. The first frame is timed on its own (numba compile, or loading the compiled
 code from the disk cache when it is warm); ``--cold`` points numba at an empty cache directory
 first, so that the first frame compiles everything. Prints a table of frames, particles,
@@ -63,7 +63,8 @@ def main():
     import numba
     import numpy as np
 
-    from galsph.analysis.plots import colour_limits, display_units, frame_grid, frame_image
+    from galsph.analysis.maps import colour_limits, display_units, frame_grid
+    from galsph.analysis.movie import frame_image
     from galsph.units import UnitSystem
 
     units = UnitSystem()

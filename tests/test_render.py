@@ -3,7 +3,7 @@
 Ladder: the column kernel against independent (Simpson) quadrature of the 3D kernel -> a
 single particle against the analytic projected kernel -> mass conservation (resolved,
 sub-pixel, larger than the map, cut by the map's edge) -> layout, averages, validation, thread
-independence -> every figure of galsph.analysis.plots from a tiny Evrard run.
+independence -> every figure of galsph.analysis (maps, movie, figures) from a tiny Evrard run.
 """
 
 import matplotlib.image
@@ -13,7 +13,7 @@ import pytest
 from PIL import Image
 from scipy.integrate import simpson
 
-from galsph.analysis import plots, render
+from galsph.analysis import figures, maps, movie, render
 from galsph.analysis.profiles import read_gas
 from galsph.io.snapshot import write_snapshot
 from galsph.scenes import evrard
@@ -281,11 +281,11 @@ def assert_image(path):
     assert not [p.name for p in path.parent.iterdir() if p.name.startswith(".")]  # no temp
 
 
-@pytest.mark.parametrize("quantity", plots.QUANTITIES)
+@pytest.mark.parametrize("quantity", maps.QUANTITIES)
 def test_plot_map_writes_an_image(tiny_run, tmp_path, quantity):
     output = tmp_path / f"map_{quantity}.png"
-    result = plots.plot_map(tiny_run / "snapshot_0003.hdf5", quantity, "x", output=output,
-                            pixels=128)
+    result = maps.plot_map(tiny_run / "snapshot_0003.hdf5", quantity, "x", output=output,
+                           pixels=128)
     assert_image(output)
     assert result["field"].shape == (128, 128)
     assert np.isfinite(result["field"]).any()
@@ -296,29 +296,29 @@ def test_plot_map_density_holds_the_gas_mass(tiny_run, tmp_path):
     snapshot = tiny_run / "snapshot_0003.hdf5"
     gas = read_gas(snapshot)
     # a map wider than the sphere (radius 1) and its kernels holds all of the gas
-    result = plots.plot_map(snapshot, output=tmp_path / "wide.png", width=4.0, pixels=200,
-                            centre=[0.0, 0.0, 0.0])
+    result = maps.plot_map(snapshot, output=tmp_path / "wide.png", width=4.0, pixels=200,
+                           centre=[0.0, 0.0, 0.0])
     pixel_area = (4.0 / 200) ** 2
     assert result["surface_density"].sum() * pixel_area == pytest.approx(
         gas["Masses"].sum(), rel=1e-6)
     # the default view (the square holding 99 % of the particle mass) holds nearly all of it
-    default = plots.plot_map(snapshot, output=tmp_path / "default.png", pixels=200)
+    default = maps.plot_map(snapshot, output=tmp_path / "default.png", pixels=200)
     held = default["surface_density"].sum() * (default["width"] / 200) ** 2
     assert 0.9 * gas["Masses"].sum() < held < gas["Masses"].sum()
 
 
 def test_plot_profiles_writes_an_image(tiny_run, tmp_path):
     output = tmp_path / "profiles.png"
-    result = plots.plot_profiles(tiny_run, output)
+    result = figures.plot_profiles(tiny_run, output)
     assert_image(output)
     assert result["times"] == pytest.approx([0.0, 0.1, 0.2, 0.3])
-    chosen = plots.plot_profiles(tiny_run, tmp_path / "two.png", times=[0.09, 0.31])
+    chosen = figures.plot_profiles(tiny_run, tmp_path / "two.png", times=[0.09, 0.31])
     assert chosen["times"] == pytest.approx([0.1, 0.3])
 
 
 def test_plot_energy_writes_an_image(tiny_run, tmp_path):
     output = tmp_path / "energy.png"
-    result = plots.plot_energy(tiny_run, output)
+    result = figures.plot_energy(tiny_run, output)
     assert_image(output)
     assert result["relative_error"][0] == 0.0
     assert np.all(result["relative_error"] < 1e-2)
@@ -326,21 +326,21 @@ def test_plot_energy_writes_an_image(tiny_run, tmp_path):
 
 def test_make_movie_writes_one_frame_per_snapshot(tiny_run, tmp_path):
     output = tmp_path / "movie.gif"
-    result = plots.make_movie(tiny_run, output, pixels=128, progress=False)
+    result = movie.make_movie(tiny_run, output, pixels=128, progress=False)
     assert_image(output)
-    with Image.open(output) as movie:
-        assert movie.n_frames == 4 == result["frames"]
-        movie.seek(3)
-        last = np.asarray(movie.convert("RGB"))
+    with Image.open(output) as gif:
+        assert gif.n_frames == 4 == result["frames"]
+        gif.seek(3)
+        last = np.asarray(gif.convert("RGB"))
     assert last.shape == (128, 128, 3)
     assert result["times"] == pytest.approx([0.0, 0.1, 0.2, 0.3])
 
 
 def test_make_movie_refuses_mp4_without_ffmpeg_and_unknown_formats(tiny_run, tmp_path,
                                                                    monkeypatch):
-    monkeypatch.setattr(plots.shutil, "which", lambda name: None)
+    monkeypatch.setattr(movie.shutil, "which", lambda name: None)
     with pytest.raises(RuntimeError, match="ffmpeg"):
-        plots.make_movie(tiny_run, tmp_path / "movie.mp4", progress=False)
+        movie.make_movie(tiny_run, tmp_path / "movie.mp4", progress=False)
     with pytest.raises(ValueError, match=r"\.gif, \.mp4"):
-        plots.make_movie(tiny_run, tmp_path / "movie.avi", progress=False)
+        movie.make_movie(tiny_run, tmp_path / "movie.avi", progress=False)
     assert not list(tmp_path.iterdir())

@@ -5,9 +5,15 @@
     time in an output directory, and ``statistics.txt`` as a dict of columns.
 :mod:`galsph.analysis.render`
     Kernel-smoothed projections of the gas onto a pixel grid (mass-conserving, numba).
-:mod:`galsph.analysis.plots`
-    Figures of a run: projected maps, movies, radial profiles over time, energy curves (imported
-    on use: it loads matplotlib).
+:mod:`galsph.analysis.maps`
+    Projected gas maps of a snapshot, and the display units, field of view, colour scales and
+    atomic writes the other figures share.
+:mod:`galsph.analysis.movie`
+    A movie of a run's snapshots (GIF, or MP4 through ffmpeg).
+:mod:`galsph.analysis.figures`
+    Radial profiles over time and energy curves of a run.
+
+The last three are imported on use: they load matplotlib.
 """
 
 from galsph.analysis.profiles import (radial_profile, radial_velocity, read_gas,
