@@ -49,7 +49,7 @@ import numba
 import numpy as np
 from numba import njit, prange
 
-from galsph.sph.kernels import FASTMATH, kernel_w_dw
+from galsph.sph.kernels import FASTMATH, kernel_dw_dr
 from galsph.sph.neighbours import (DEFAULT_GROUP_SIZE, gather_candidates, minimum_image,
                                    node_reach, prepare_targets, tree_order_field,
                                    validate_common)
@@ -99,16 +99,6 @@ def balsara_factor(div_v, curl_v, sound_speed, smoothing_length):
 
 
 @njit(cache=True, fastmath=FASTMATH, error_model="numpy")
-def kernel_gradient(kernel_id, r, h):
-    """Radial derivative ``dW/dr = w'(r/h) / h^4`` (0 for r >= h); ``grad_i W = r_ij/r dW/dr``
-    (Springel 2005, eq. 7)."""
-    inv_h = 1.0 / h
-    _, dw = kernel_w_dw(kernel_id, r * inv_h)
-    inv_h2 = inv_h * inv_h
-    return dw * inv_h2 * inv_h2
-
-
-@njit(cache=True, fastmath=FASTMATH, error_model="numpy")
 def signal_velocity(c_i, c_j, w_ij):
     """``v_sig = c_i + c_j - 3 min(w_ij, 0)`` (Springel 2005, eq. 13-14; Monaghan 1997)."""
     return c_i + c_j - 3.0 * min(w_ij, 0.0)
@@ -147,8 +137,8 @@ def _target_sums(kernel_id, alpha, xi, yi, zi, vxi, vyi, vzi, h_i, pterm_i, rho_
             continue
         r = np.sqrt(r2)
         inv_r = 1.0 / r
-        dw_i = kernel_gradient(kernel_id, r, h_i)
-        dw_j = kernel_gradient(kernel_id, r, h_j)
+        dw_i = kernel_dw_dr(kernel_id, r, h_i)
+        dw_j = kernel_dw_dr(kernel_id, r, h_j)
         dw_bar = 0.5 * (dw_i + dw_j)
         dvx = vxi - cand[_VX, c]
         dvy = vyi - cand[_VY, c]

@@ -168,7 +168,8 @@ def kernel_w_dw(kernel_id, q):
 def kernel_dw_dr(kernel_id, r, h):
     """Radial kernel derivative dW/dr (r, h) = w'(r/h) / h^4; 0 for r >= h.
 
-    The gradient is grad_i W_ij = (r_ij / |r_ij|) dW/dr (Springel 2005, eq. 7)."""
+    The gradient is grad_i W_ij = (r_ij / |r_ij|) dW/dr (Springel 2005, eq. 7); the density
+    pass (div v, curl v) and the force pass both call this one definition."""
     inv_h = 1.0 / h
     _, dw = kernel_w_dw(kernel_id, r * inv_h)
     inv_h2 = inv_h * inv_h
