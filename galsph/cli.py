@@ -13,22 +13,64 @@ from __future__ import annotations
 
 import argparse
 import sys
+import time
+import warnings
 
 from galsph.config import ParameterError, describe_parameters
 from galsph.errors import RunError
 from galsph.io.ic import ICError
 
 
+class ProgressDisplay:
+    """One progress line per second (time, dt, active count, energy error, wall time, ETA);
+    on a terminal a tqdm bar over simulated time instead (DESIGN §3.1)."""
+
+    def __init__(self):
+        self.last = -float("inf")
+        self.bar = None
+
+    def __call__(self, sim, active, dt):
+        now = time.perf_counter()
+        done = sim.timeline.finished
+        if sys.stdout.isatty():
+            self.update_bar(sim, active, dt)
+        elif now - self.last >= 1.0 or done:
+            self.last = now
+            elapsed = sim.timers.elapsed
+            fraction = (sim.time - sim.time_begin) / (sim.time_end - sim.time_begin)
+            eta = elapsed * (1 - fraction) / fraction if fraction > 0 else float("nan")
+            print(f"step {sim.step_count:7d}  t = {sim.time:.6g}  dt = {dt:.3e}  active "
+                  f"{len(active):7d}/{sim.particles.n}  |dE/E0| = {sim.energy_error:.2e}  "
+                  f"wall {elapsed:8.1f} s  ETA {eta:7.1f} s", flush=True)
+
+    def update_bar(self, sim, active, dt):
+        from tqdm import tqdm
+
+        if self.bar is None:
+            self.bar = tqdm(total=sim.time_end - sim.time_begin, unit="time",
+                            bar_format="{l_bar}{bar}| t {n:.4g}/{total:.4g} "
+                                       "[{elapsed}<{remaining}{postfix}]")
+        self.bar.update((sim.time - sim.time_begin) - self.bar.n)
+        self.bar.set_postfix_str(f"step {sim.step_count}, dt {dt:.2e}, active {len(active)}, "
+                                 f"|dE/E0| {sim.energy_error:.1e}", refresh=False)
+        if sim.timeline.finished:
+            self.bar.close()
+            self.bar = None
+
+
 def command_run(args):
     from galsph.simulation import Simulation
 
     if args.restart:
-        if args.params or args.set:
-            raise ParameterError("--restart resumes with the stored parameters; drop -p and -P")
-        simulation = Simulation.from_restart(args.output)
+        # the original command line again (as SWIFT and GADGET users do): a changed value
+        # that would break bit-identity is refused by name; time_end may be raised
+        simulation = Simulation.from_restart(args.output, ic=args.ic,
+                                             parameter_file=args.params, overrides=args.set,
+                                             progress=ProgressDisplay())
     else:
         simulation = Simulation.from_ic(args.ic, parameter_file=args.params,
-                                        overrides=args.set, output_dir=args.output)
+                                        overrides=args.set, output_dir=args.output,
+                                        progress=ProgressDisplay())
     simulation.run()
 
 
@@ -115,7 +157,9 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("-o", "--output", default="output", help="output directory (default "
                                                                "./output)")
     run.add_argument("--restart", action="store_true",
-                     help="resume from OUTDIR/restart/restart.hdf5 (bit-identical)")
+                     help="resume from OUTDIR/restart/restart.hdf5 (bit-identical); give the "
+                          "original run's -p/-P again (a raised TimeIntegration:time_end "
+                          "extends the run)")
     run.set_defaults(handler=command_run)
 
     plot = commands.add_parser("plot", help="figures of a snapshot or a run (PNG)")
@@ -182,11 +226,18 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv=None):
     args = build_parser().parse_args(argv)
-    try:
-        args.handler(args)
-    except (ICError, ParameterError, RunError, FileNotFoundError) as error:
-        print(f"galsph {args.command}: error: {error}", file=sys.stderr)
-        return 2
+
+    def plain_warning(message, category, filename, lineno, file=None, line=None):
+        # one line a user can read, not Python's source line of where it was raised
+        print(f"galsph {args.command}: warning: {message}", file=sys.stderr)
+
+    with warnings.catch_warnings():
+        warnings.showwarning = plain_warning
+        try:
+            args.handler(args)
+        except (ICError, ParameterError, RunError, FileNotFoundError) as error:
+            print(f"galsph {args.command}: error: {error}", file=sys.stderr)
+            return 2
     return 0
 
 

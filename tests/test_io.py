@@ -271,8 +271,10 @@ def test_gadget_ic_with_mass_table_float32_and_no_units(tmp_path):
     with pytest.warns(ICWarning) as record:
         ic = read_ic(path)
     messages = [str(w.message) for w in record]
-    for dataset in ("/PartType0/SmoothingLength", "/PartType0/Density", "/PartType1/Velocities"):
-        assert any(dataset in m and str(path) in m for m in messages), dataset
+    assert any("/PartType1/Velocities" in m and str(path) in m for m in messages)
+    # no warning for what GADGET ICs never carry (the run computes rho and h)
+    for dataset in ("SmoothingLength", "Density", "Potential"):
+        assert not any(dataset in m for m in messages), dataset
     p = ic.particles
     assert ic.units is None and ic.box_size is None and ic.parameters == {} and ic.physics == {}
     assert (p.n_gas, p.n_dm) == (6, 9)

@@ -21,10 +21,11 @@ What is read (DESIGN §3.2)
 - ``/Parameters`` attributes ``Section:key`` become a parameter layer only for files written by
   galsph (``Header/Code == b"galsph"``); ``Physics:<name>`` attributes become ``physics``.
 
-Missing optional fields are filled with zeros with a :class:`ICWarning` naming file and dataset:
-``Velocities``, ``Density``, ``SmoothingLength`` (and ``ParticleIDs``, filled with 1..N). Fields
-that the run itself computes (``Potential``, ``Acceleration``, ``Entropy`` when the file gives
-``InternalEnergy``, ``Softening``, which comes from the ``Gravity`` parameters) are zero silently.
+Missing ``Velocities`` (filled with zeros) and ``ParticleIDs`` (filled with 1..N) are announced
+with an :class:`ICWarning` naming file and dataset. Fields that GADGET and SWIFT ICs do not carry
+or that the run computes are zero silently: ``Density``, ``SmoothingLength`` (the run guesses h
+from the neighbour distances), ``Potential``, ``Acceleration``, ``Entropy`` when the file gives
+``InternalEnergy``, and ``Softening``, which comes from the ``Gravity`` parameters.
 
 Bad input raises :class:`ICError` naming the file, the dataset and the offending particle (ID and
 index): a missing compulsory field, a wrong shape, NaN/inf, duplicate IDs, non-positive masses,
@@ -63,7 +64,9 @@ FIELD_ALIASES = {
 }
 VECTOR_FIELDS = ("Coordinates", "Velocities", "Acceleration")
 # Optional fields whose absence the user should hear about (they are inputs, not results).
-ANNOUNCED_OPTIONAL_FIELDS = ("Velocities", "Density", "SmoothingLength")
+#: Optional fields whose absence is announced. Not Density, SmoothingLength or Potential: GADGET
+#: ICs never carry them (the run computes rho and h from the positions) and SWIFT's carry only h.
+ANNOUNCED_OPTIONAL_FIELDS = ("Velocities",)
 
 GADGET_UNIT_KEYS = ("UnitLength_in_cm", "UnitMass_in_g", "UnitVelocity_in_cm_per_s")
 SWIFT_UNIT_KEYS = ("Unit length in cgs (U_L)", "Unit mass in cgs (U_M)", "Unit time in cgs (U_t)")

@@ -36,6 +36,26 @@ from galsph.sph.viscosity import check_switch_parameters, update_alpha
 from galsph.stages import Stage
 
 
+def guess_smoothing_lengths(particles, neighbours: float, box_size=None) -> None:
+    """h = the distance to the ``neighbours``-th nearest gas particle, where h is not > 0.
+
+    The density pass solves for h from any positive guess; this one is within a few per cent
+    of the answer, so the solve takes its usual few iterations (scipy's k-d tree, periodic
+    when there is a box).
+    """
+    from scipy.spatial import cKDTree
+
+    h = particles.SmoothingLength
+    missing = np.flatnonzero(~(h > 0) | ~np.isfinite(h))
+    if not missing.size:
+        return
+    gas = particles.Coordinates[: particles.n_gas]
+    k = int(min(max(round(neighbours), 2), particles.n_gas))
+    tree = cKDTree(gas, boxsize=box_size)
+    distance, _ = tree.query(gas[missing], k=k)
+    h[missing] = distance[:, -1]
+
+
 class HydroStage(Stage):
     """Density-entropy SPH with grad-h terms on the active gas particles."""
 
@@ -77,7 +97,9 @@ class HydroStage(Stage):
 
     # --- hooks --------------------------------------------------------------------------
     def start(self, particles, time):
-        """Every gas particle's starting alpha, and its first density time."""
+        """Every gas particle's starting alpha, its first density time and, where the IC gave
+        no smoothing length (GADGET ICs carry none), a first guess of h."""
+        guess_smoothing_lengths(particles, self.neighbours, self.box_size)
         alpha = self.viscosity_alpha
         if self.viscosity_switch == "cullen_dehnen":
             alpha = min(max(alpha, self.alpha_min), self.alpha_max)
