@@ -93,7 +93,7 @@ def command_info(args):
 
 
 def command_parameters(args):
-    print(describe_parameters())
+    print(describe_parameters(markdown=args.markdown), end="\n" * (not args.markdown))
 
 
 def command_plot(args):
@@ -220,6 +220,8 @@ def build_parser() -> argparse.ArgumentParser:
     info.set_defaults(handler=command_info)
 
     parameters = commands.add_parser("parameters", help="list every run parameter")
+    parameters.add_argument("--markdown", action="store_true",
+                            help="as the Markdown of docs/parameters.md")
     parameters.set_defaults(handler=command_parameters)
     return parser
 

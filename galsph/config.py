@@ -87,7 +87,9 @@ PARAMETERS = {
         # sweeps chose (galsph accuracy sod / sedov / evrard, docs/accuracy.md)
         "CFL_condition": (0.075, "-", "Courant factor C of the hydro step dt = 2 C H / "
                                       "v_sig,max, H the kernel support radius (GADGET-2 "
-                                      "CourantFac, SWIFT CFL_condition: the same meaning)"),
+                                      "CourantFac, SWIFT CFL_condition: the same meaning); "
+                                      "0.075 is the step 0.15 H / v_sig,max that the accuracy "
+                                      "sweeps chose"),
         "viscosity_alpha": (0.8, "-", "artificial viscosity alpha (GADGET-2 signal velocity); "
                                       "with the cullen_dehnen switch: every particle's "
                                       "starting alpha"),
@@ -222,11 +224,25 @@ def write_parameter_file(parameters: dict, path) -> None:
         handle.write("\n".join(lines) + "\n")
 
 
-def describe_parameters() -> str:
-    """Every parameter with its default, unit and meaning (for the README and ``--help``)."""
+def describe_parameters(markdown: bool = False) -> str:
+    """Every parameter with its default, unit and meaning (``galsph parameters``); with
+    ``markdown``, the text of ``docs/parameters.md`` (``galsph parameters --markdown``)."""
     out = []
+    if markdown:
+        out += ["# Run parameters", "",
+                "Generated from `galsph/config.py` by `galsph parameters --markdown > "
+                "docs/parameters.md`; a test checks that it is up to date. A default of "
+                "`None` means \"derived\" (the description says from what). Lengths, times "
+                "and masses are in internal units unless stated.", ""]
     for section, keys in PARAMETERS.items():
+        if markdown:
+            out += [f"## {section}", "", "| key | default | unit | meaning |",
+                    "|---|---|---|---|"]
+            out += [f"| `{key}` | `{default!r}` | {unit} | {text} |"
+                    for key, (default, unit, text) in keys.items()]
+            out.append("")
+            continue
         out.append(f"{section}:")
         for key, (default, unit, text) in keys.items():
             out.append(f"  {key:<26} default {default!r:<22} [{unit}] {text}")
-    return "\n".join(out)
+    return "\n".join(out).rstrip("\n") + ("\n" if markdown else "")

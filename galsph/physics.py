@@ -29,7 +29,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from galsph.config import ParameterError
+from galsph.config import ParameterError, resolve_parameters
+from galsph.integrate.kdk import wrap_into_box
 from galsph.particles import DARK_MATTER, GAS, Particles
 
 PHYSICS_SWITCHES = {"gravity": ("off", "isolated", "periodic"),
@@ -82,6 +83,21 @@ def resolve_physics(particles: Particles, parameters: dict, source: str = "<arra
     return physics
 
 
+def check_box(particles: Particles, parameters: dict, box_size, source: str):
+    """``(periodic, box, wrap_box)``: the IC's box as three lengths (or None), and the box
+    positions are wrapped into when ``InitialConditions: periodic`` is set (None otherwise);
+    particles outside a periodic box are wrapped into it (a documented fix-up)."""
+    periodic = bool(parameters["InitialConditions"]["periodic"])
+    if periodic and box_size is None:
+        raise ParameterError(f"{source}: InitialConditions:periodic is set but the IC has no "
+                             f"BoxSize")
+    box = None if box_size is None else \
+        np.broadcast_to(np.asarray(box_size, float), (3,)).copy()
+    if periodic:
+        wrap_into_box(particles.Coordinates, box)
+    return periodic, box, box if periodic else None
+
+
 def assign_softening(particles: Particles, parameters: dict, source: str) -> None:
     """Per-type Plummer-equivalent softening from ``Gravity: softening_gas/softening_dm``.
 
@@ -124,3 +140,16 @@ def check_gas(particles: Particles, source: str, flag_entropy: int) -> None:
                              f"at the same position {positions[a]} (SPH cannot separate "
                              f"coincident particles)" + (f"; {same.size - 1} more pairs"
                                                          if same.size > 1 else ""))
+
+
+def particles_from_arrays(positions, velocities, masses, softening, G, parameters=None):
+    """Dark-matter particles and a parameter tree in units of 1 (cgs) with the given G, for
+    :meth:`galsph.simulation.Simulation.from_arrays`."""
+    particles = Particles.from_arrays(positions, velocities, masses, softening=softening)
+    unit_layer = {"InternalUnitSystem": {"UnitLength_in_cgs": 1.0, "UnitMass_in_cgs": 1.0,
+                                         "UnitVelocity_in_cgs": 1.0},
+                  "PhysicalConstants": {"G": G}}
+    resolved = resolve_parameters((unit_layer, "from_arrays"), (parameters or {}, "parameters"))
+    if not np.all(particles.Softening > 0):
+        raise ParameterError("softening must be positive for every particle")
+    return particles, resolved

@@ -25,37 +25,23 @@ from pathlib import Path
 
 import numpy as np
 
-from galsph.config import ParameterError, parse_override, read_parameter_file, resolve_parameters
 from galsph.errors import RunError
-from galsph.integrate.guards import StateBackup, check_energy, check_state
+from galsph.integrate.guards import (StateBackup, check_energy, check_state,
+                                    keep_last_good_state)
 from galsph.integrate.kdk import drift, kick, wrap_into_box
 from galsph.integrate.limiter import limit_time_bins
 from galsph.integrate.timeline import Timeline
-from galsph.io.ic import read_ic
+from galsph.io.ic import resolve_run_parameters
 from galsph.io.outputs import RunOutputs
 from galsph.io import restart as restarts
 from galsph.io.snapshot import write_snapshot
-from galsph.particles import Particles
-from galsph.physics import PHYSICS_SWITCHES, assign_softening, check_gas, resolve_physics
-from galsph.stages import build_stages
+from galsph.physics import (assign_softening, check_box, check_gas, particles_from_arrays,
+                            resolve_physics)
+from galsph.stages import build_stages, physics_record
 from galsph.statistics import conserved_quantities
 from galsph.timers import Timers
 from galsph.tree import build_tree
 from galsph.units import UnitSystem
-
-
-def resolve_run_parameters(path, parameter_file=None, overrides=()):
-    """The IC, and the parameters from its ``/Parameters``, a YAML file and ``-P`` overrides."""
-    ic = read_ic(path)
-    physics = {k: v for k, v in ic.physics.items() if k in PHYSICS_SWITCHES}
-    layers = [(ic.parameters, f"{path}:/Parameters"), ({"Physics": physics}, f"{path}:Physics")]
-    if parameter_file is not None:
-        layers.append((read_parameter_file(parameter_file), str(parameter_file)))
-    layers += [(parse_override(text), f"-P {text}") for text in overrides]
-    parameters = resolve_parameters(*layers)
-    if ic.time and parameters["TimeIntegration"]["time_begin"] == 0.0:
-        parameters["TimeIntegration"]["time_begin"] = float(ic.time)
-    return ic, parameters
 
 
 class Simulation:
@@ -80,6 +66,8 @@ class Simulation:
         Called after every step (the command line's progress display).
     physics : dict, optional
         Physics switches to set (``{"gravity": "off"}``), as ``Physics:<name>`` parameters.
+    source, flag_entropy
+        The IC's name (for messages) and its ``Flag_Entropy_ICs``.
     """
 
     def __init__(self, particles, parameters, output_dir=None, box_size=None, verbose=True,
@@ -88,15 +76,8 @@ class Simulation:
         self.particles, self.parameters, self.source = particles, parameters, source
         self.units = UnitSystem.from_parameters(parameters)
         self.physics = resolve_physics(particles, parameters, source)
-        self.periodic = bool(parameters["InitialConditions"]["periodic"])
-        if self.periodic and box_size is None:
-            raise ParameterError(f"{source}: InitialConditions:periodic is set but the IC has "
-                                 f"no BoxSize")
-        self.box_size = None if box_size is None else \
-            np.broadcast_to(np.asarray(box_size, float), (3,)).copy()
-        self.wrap_box = self.box_size if self.periodic else None
-        if self.periodic:  # documented fix-up: particles outside the box are wrapped into it
-            wrap_into_box(particles.Coordinates, self.box_size)
+        self.periodic, self.box_size, self.wrap_box = check_box(particles, parameters, box_size,
+                                                                source)
         check_gas(particles, source, int(flag_entropy))
         self.flag_entropy = int(flag_entropy)
         self.verbose, self.progress = verbose, progress
@@ -135,14 +116,8 @@ class Simulation:
 
         ``parameters`` is a partial tree, e.g. ``{"TimeIntegration": {"time_end": 2.0}}``.
         """
-        particles = Particles.from_arrays(positions, velocities, masses, softening=softening)
-        unit_layer = {"InternalUnitSystem": {"UnitLength_in_cgs": 1.0, "UnitMass_in_cgs": 1.0,
-                                             "UnitVelocity_in_cgs": 1.0},
-                      "PhysicalConstants": {"G": G}}
-        resolved = resolve_parameters((unit_layer, "from_arrays"),
-                                      (parameters or {}, "parameters"))
-        if not np.all(particles.Softening > 0):
-            raise ParameterError("softening must be positive for every particle")
+        particles, resolved = particles_from_arrays(positions, velocities, masses, softening, G,
+                                                    parameters)
         return cls(particles, resolved, output_dir=output_dir, **kwargs)
 
     @classmethod
@@ -153,35 +128,7 @@ class Simulation:
         the stored ones (:func:`galsph.io.restart.check_resume_parameters`); a raised
         ``TimeIntegration: time_end`` extends the run.
         """
-        path = restarts.restart_path(output_dir)
-        if not path.exists():
-            raise FileNotFoundError(f"no restart file {path}: run without --restart first "
-                                    f"(with Restarts:enable:1, or stop it by signal or a "
-                                    f"'stop' file)")
-        particles, arrays, scalars = restarts.read_restart(path)
-        parameters = scalars["parameters"]
-        old_end = parameters["TimeIntegration"]["time_end"]
-        if ic is not None:
-            given = resolve_run_parameters(ic, parameter_file, overrides)[1]
-            parameters = restarts.check_resume_parameters(
-                parameters, given, scalars["time"], f"--restart of {scalars['source']}")
-        sim = cls(particles, parameters, output_dir=output_dir, box_size=scalars["box_size"],
-                  source=scalars["source"], flag_entropy=scalars["flag_entropy"], **kwargs)
-        sim.started = True
-        sim.open_outputs(resume_step=scalars["step_count"], previous_end=old_end)
-        sim.timeline.restore({**scalars["timeline"], **arrays})
-        sim.outputs.set_counters(scalars["outputs"])
-        sim.step_count = scalars["step_count"]
-        sim.energy_initial, sim.energy_error = scalars["energy_initial"], scalars["energy_error"]
-        sim.timers.started -= scalars["wallclock_s"]
-        (sim.output_dir / "stop").unlink(missing_ok=True)
-        if sim.timeline.at_segment_end and not sim.timeline.finished:  # an extended run
-            sim.tree = sim.build_tree()
-            sim.begin_steps(np.arange(particles.n))
-        if sim.verbose:
-            print(f"galsph: resumed {sim.source} from {path} at step {sim.step_count}, "
-                  f"t = {sim.time:.10g}", flush=True)
-        return sim
+        return restarts.resume(cls, output_dir, ic, parameter_file, overrides, **kwargs)
 
     # --- the algorithm ------------------------------------------------------------------
     def start(self):
@@ -190,7 +137,7 @@ class Simulation:
             return
         self.started = True
         self.open_outputs()
-        self.print_banner()
+        self.say(self.outputs.banner(self))
         everyone = np.arange(self.particles.n)
         for stage in self.stages:
             stage.start(self.particles, self.time)
@@ -241,19 +188,11 @@ class Simulation:
                 try:
                     self.step()
                 except RunError as error:
-                    self.save_last_good_state(error)
+                    keep_last_good_state(self, error)
                     raise
-                stop = control.stop_requested()
-                if (stop or control.restart_due()) and self.output_dir is not None:
-                    self.write_restart()
-                    control.restart_written()
-                if stop:
+                if control.after_step(self):
                     self.stopped = True
-                    self.say(f"stopped at step {self.step_count}, t = {self.time:.10g} "
-                             f"({control.reason()}); resume with galsph run --restart")
                     break
-            if control.enabled and self.timeline.finished and self.output_dir is not None:
-                self.write_restart()  # so a raised time_end can extend the finished run
         if not self.stopped:
             self.say(f"done: {self.step_count} steps to t = {self.time:.6g} in "
                      f"{self.timers.elapsed:.2f} s; |dE/E0| = {self.energy_error:.3e}")
@@ -336,10 +275,8 @@ class Simulation:
         with self.timers("io"):
             self.outputs = RunOutputs(self.parameters, self.time_begin, self.time_end,
                                       self.output_dir, previous_end=previous_end)
-            integration = self.parameters["TimeIntegration"]
-            self.timeline = Timeline(self.outputs.sync_times(), self.time_begin,
-                                     self.particles.n, max_bins=integration["max_bins"],
-                                     dt_min=integration["dt_min"], dt_max=integration["dt_max"])
+            self.timeline = Timeline.over(self.outputs.sync_times(), self.time_begin,
+                                          self.particles.n, self.parameters)
             self.outputs.open_logs(self.parameters, self.source, self.units.describe(),
                                    resume_step)
 
@@ -362,45 +299,19 @@ class Simulation:
         """Statistics row and snapshots if due at this synchronisation point."""
         quantities = self.measure_energy()
         with self.timers("io"):
-            if self.outputs.statistics_due(self.time):
-                self.outputs.write_statistics_row({"step": self.step_count, "time": self.time,
-                                                   "a": 1.0, "wallclock_s": self.timers.elapsed,
-                                                   **quantities})
+            self.outputs.write_statistics(self, quantities)
         for path in self.outputs.snapshots_due(self.time):
             self.save(path)
 
     def log_step(self, active):
         with self.timers("io"):
-            n_gas = int(np.count_nonzero(active < self.particles.n_gas))
-            bins = self.timeline.time_bin
-            dt = 0.0 if self.timeline.finished else float(self.timeline.dt_of_bin(bins.min()))
-            self.outputs.write_timestep_row(self.step_count, self.time, dt, int(bins.min()),
-                                            int(bins.max()), n_gas, len(active) - n_gas,
-                                            1e3 * self.timers.elapsed)
+            dt = self.outputs.write_timestep(self, active)
             if self.progress is not None:
                 self.progress(self, active, dt)
 
     def say(self, text):
         if self.verbose:
             print(text, flush=True)
-
-    def print_banner(self):
-        switches = ", ".join(f"{k} {v}" for k, v in self.physics.items())
-        self.say(f"galsph: {self.source}: {self.particles.n_gas} gas, {self.particles.n_dm} "
-                 f"dark matter particles; t = {self.time_begin:g} -> {self.time_end:g}\n"
-                 f"{self.units.describe()}\nphysics: {switches}; stages: "
-                 f"{', '.join(s.name for s in self.stages) or 'none'}\noutputs: "
-                 f"{len(self.outputs.snapshot_times)} snapshots, "
-                 f"{len(self.outputs.statistics_times)} statistics rows -> "
-                 f"{self.output_dir if self.output_dir else '(none)'}")
-
-    def physics_record(self) -> dict:
-        """The resolved choices written into every snapshot's ``/Parameters``."""
-        record = dict(self.physics)
-        for stage in self.stages:
-            record.update(stage.record())
-        record["integrator"] = "kdk_power_of_two_bins"
-        return record
 
     # --- restarts and the last good state -----------------------------------------------
     def counters(self) -> dict:
@@ -409,34 +320,10 @@ class Simulation:
 
     def write_restart(self):
         """The full state into ``OUTDIR/restart/restart.hdf5`` (atomic, previous kept)."""
-        line = self.timeline
-        scalars = {"timeline": {"segment": line.segment, "segment_begin": line.segment_begin,
-                                "ti_current": line.ti_current},
-                   "outputs": self.outputs.counters(), "step_count": self.step_count,
-                   "time": self.time, "energy_initial": self.energy_initial,
-                   "energy_error": self.energy_error, "wallclock_s": self.timers.elapsed,
-                   "parameters": self.parameters, "source": self.source,
-                   "flag_entropy": self.flag_entropy,
-                   "box_size": None if self.box_size is None else self.box_size.tolist()}
         with self.timers("io"):
-            path = restarts.write_restart(self.output_dir, self.particles,
-                                          {"time_bin": line.time_bin, "ti_begin": line.ti_begin,
-                                           "ti_end": line.ti_end}, scalars)
+            path = restarts.write_run_restart(self)
         self.say(f"restart file written: {path} (step {self.step_count})")
         return path
-
-    def save_last_good_state(self, error):
-        """Write a snapshot and a restart file of the state before the failing step."""
-        if self.backup is None or self.backup.counters is None:
-            return
-        counters = self.backup.restore(self.particles, self.timeline)
-        self.step_count, self.energy_error = counters["step_count"], counters["energy_error"]
-        self.outputs.set_counters(counters)
-        snapshot = self.output_dir / f"{self.outputs.basename}_last_good.hdf5"
-        self.save(snapshot)
-        restart = self.write_restart()
-        error.args = (f"{error.args[0]}; the last good state (step {self.step_count}, t = "
-                      f"{self.time:.10g}) is in {snapshot} and {restart}",)
 
     # --- inspection ---------------------------------------------------------------------
     def stage(self, name):
@@ -452,6 +339,7 @@ class Simulation:
         """Write the current state as a snapshot (atomically)."""
         with self.timers("io"):
             write_snapshot(os.fspath(path), self.particles, time=self.time, units=self.units,
-                           parameters=self.parameters, physics=self.physics_record(),
+                           parameters=self.parameters,
+                           physics=physics_record(self.physics, self.stages),
                            box_size=self.wrap_box, flag_entropy=0,
                            extra_header=self.timers.header_attributes())

@@ -84,3 +84,12 @@ def build_stages(physics: dict, parameters: dict, G: float, box_size,
     if physics["hydro"] != "off":
         stages.append(HydroStage(parameters, box_size, flag_entropy))
     return stages
+
+
+def physics_record(physics: dict, stages) -> dict:
+    """The resolved choices written into every snapshot's ``/Parameters`` (``Physics:*``)."""
+    record = dict(physics)
+    for stage in stages:
+        record.update(stage.record())
+    record["integrator"] = "kdk_power_of_two_bins"
+    return record

@@ -57,3 +57,15 @@ def test_unknown_parameter_is_named_without_traceback(tmp_path):
     params.write_text("Gravity:\n  theta: 0.5\nSnapshot:\n  delta_time: 1\n")
     ran = galsph("run", str(ic), "-p", str(params), "-o", str(tmp_path / "out"))
     assert ran.returncode == 2 and "'Snapshot'" in ran.stderr
+
+
+def test_docs_parameters_is_generated_from_config():
+    """docs/parameters.md is `galsph parameters --markdown` (regenerate it after a change)."""
+    from pathlib import Path
+
+    from galsph.config import PARAMETERS, describe_parameters
+
+    text = (Path(__file__).parents[1] / "docs" / "parameters.md").read_text()
+    assert text == describe_parameters(markdown=True)
+    for section, keys in PARAMETERS.items():
+        assert f"## {section}" in text and all(f"| `{key}` |" in text for key in keys)

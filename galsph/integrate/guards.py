@@ -78,3 +78,18 @@ class StateBackup:
             np.copyto(getattr(particles, name), self.arrays[name])
         timeline.restore(self.timeline)
         return self.counters
+
+
+def keep_last_good_state(sim, error) -> None:
+    """After a failed step: put the state before it back, write it as a snapshot and a restart
+    file, and say where they are in the error's message (runs without an output dir: no-op)."""
+    if sim.backup is None or sim.backup.counters is None:
+        return
+    counters = sim.backup.restore(sim.particles, sim.timeline)
+    sim.step_count, sim.energy_error = counters["step_count"], counters["energy_error"]
+    sim.outputs.set_counters(counters)
+    snapshot = sim.output_dir / f"{sim.outputs.basename}_last_good.hdf5"
+    sim.save(snapshot)
+    restart = sim.write_restart()
+    error.args = (f"{error.args[0]}; the last good state (step {sim.step_count}, t = "
+                  f"{sim.time:.10g}) is in {snapshot} and {restart}",)

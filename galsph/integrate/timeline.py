@@ -86,6 +86,13 @@ class Timeline:
         # a step normally ends at ti_begin + 2**time_bin; a woken particle ends earlier
         self.ti_end = np.zeros(n_particles, np.int64)
 
+    @classmethod
+    def over(cls, sync_times, time_begin, n_particles, parameters: dict) -> "Timeline":
+        """A timeline with the ``TimeIntegration`` parameters (max_bins, dt_min, dt_max)."""
+        integration = parameters["TimeIntegration"]
+        return cls(sync_times, time_begin, n_particles, max_bins=integration["max_bins"],
+                   dt_min=integration["dt_min"], dt_max=integration["dt_max"])
+
     # --- derived quantities -------------------------------------------------------------
     @property
     def ticks_per_segment(self) -> int:

@@ -40,7 +40,8 @@ from dataclasses import dataclass, field
 import h5py
 import numpy as np
 
-from galsph.config import unflatten_parameters
+from galsph.config import (parse_override, read_parameter_file, resolve_parameters,
+                           unflatten_parameters)
 from galsph.particles import DARK_MATTER, GAS, Particles
 from galsph.units import UnitSystem, conversion_factors
 
@@ -511,3 +512,18 @@ def _read_cosmology(header):
     if values["Omega0"] == 0 and values["OmegaLambda"] == 0:
         return None
     return values
+
+
+def resolve_run_parameters(path, parameter_file=None, overrides=()):
+    """The IC, and the run's parameters: its ``/Parameters`` (and ``Physics:<name>`` choices),
+    a YAML file and ``-P`` overrides, in rising priority (DESIGN §3.1)."""
+    ic = read_ic(path)
+    physics = {k: v for k, v in ic.physics.items() if k in ("gravity", "hydro", "cosmology")}
+    layers = [(ic.parameters, f"{path}:/Parameters"), ({"Physics": physics}, f"{path}:Physics")]
+    if parameter_file is not None:
+        layers.append((read_parameter_file(parameter_file), str(parameter_file)))
+    layers += [(parse_override(text), f"-P {text}") for text in overrides]
+    parameters = resolve_parameters(*layers)
+    if ic.time and parameters["TimeIntegration"]["time_begin"] == 0.0:
+        parameters["TimeIntegration"]["time_begin"] = float(ic.time)
+    return ic, parameters

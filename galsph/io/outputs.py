@@ -94,6 +94,16 @@ class RunOutputs:
         self.next_snapshot = int(counters["next_snapshot"])
         self.next_statistics = int(counters["next_statistics"])
 
+    def banner(self, sim) -> str:
+        """What a run prints at its start: particles, times, units, physics, outputs."""
+        switches = ", ".join(f"{k} {v}" for k, v in sim.physics.items())
+        return (f"galsph: {sim.source}: {sim.particles.n_gas} gas, {sim.particles.n_dm} dark "
+                f"matter particles; t = {sim.time_begin:g} -> {sim.time_end:g}\n"
+                f"{sim.units.describe()}\nphysics: {switches}; stages: "
+                f"{', '.join(s.name for s in sim.stages) or 'none'}\noutputs: "
+                f"{len(self.snapshot_times)} snapshots, {len(self.statistics_times)} "
+                f"statistics rows -> {self.output_dir if self.output_dir else '(none)'}")
+
     # --- the files ----------------------------------------------------------------------
     def open_logs(self, parameters: dict, source: str, units_text: str, resume_step=None):
         """Create the output directory and the logs (on resume: keep rows <= resume_step)."""
@@ -112,19 +122,28 @@ class RunOutputs:
             handle.write(table_header(TIMESTEP_COLUMNS, TIMESTEP_UNITS,
                                       f"galsph time steps of {source}"))
 
-    def write_statistics_row(self, row: dict) -> None:
-        if self.output_dir is None:
+    def write_statistics(self, sim, quantities: dict) -> None:
+        """A ``statistics.txt`` row of ``quantities`` if one is due now."""
+        if not self.statistics_due(sim.time) or self.output_dir is None:
             return
+        row = {"step": sim.step_count, "time": sim.time, "a": 1.0,
+               "wallclock_s": sim.timers.elapsed, **quantities}
         with open(self.output_dir / "statistics.txt", "a") as handle:
             handle.write(" ".join(f"{row[c]:d}" if c == "step" else f"{row[c]:.12e}"
                                   for c in STATISTICS_COLUMNS) + "\n")
 
-    def write_timestep_row(self, step, time, dt, bin_min, bin_max, n_gas, n_dm, wall_ms):
-        if self.output_dir is None:
-            return
-        with open(self.output_dir / "timesteps.txt", "a") as handle:
-            handle.write(f"{step:d} {time:.12e} {dt:.6e} {bin_min:d} {bin_max:d} {n_gas:d} "
-                         f"{n_dm:d} {wall_ms:.3f}\n")
+    def write_timestep(self, sim, active) -> float:
+        """The ``timesteps.txt`` row of the step just done; returns the smallest step now."""
+        line = sim.timeline
+        bins = line.time_bin
+        dt = 0.0 if line.finished else float(line.dt_of_bin(bins.min()))
+        if self.output_dir is not None:
+            n_gas = int(np.count_nonzero(active < sim.particles.n_gas))
+            with open(self.output_dir / "timesteps.txt", "a") as handle:
+                handle.write(f"{sim.step_count:d} {sim.time:.12e} {dt:.6e} {bins.min():d} "
+                             f"{bins.max():d} {n_gas:d} {len(active) - n_gas:d} "
+                             f"{1e3 * sim.timers.elapsed:.3f}\n")
+        return dt
 
     def write_timers(self, table: str) -> None:
         if self.output_dir is not None:

@@ -171,3 +171,70 @@ class StopControl:
 
     def reason(self) -> str:
         return f"signal {self.requested}" if self.requested else "stop file"
+
+    def after_step(self, sim) -> bool:
+        """Write a restart file when one is due, asked for, or the run is finished (so that a
+        raised time_end can extend it); returns True when the run must stop."""
+        stop = self.stop_requested()
+        writable = sim.output_dir is not None
+        if writable and (stop or self.restart_due()
+                         or (self.enabled and sim.timeline.finished)):
+            sim.write_restart()
+            self.restart_written()
+        if stop:
+            sim.say(f"stopped at step {sim.step_count}, t = {sim.time:.10g} ({self.reason()}); "
+                    f"resume with the same command line and --restart")
+        return stop
+
+
+def write_run_restart(sim) -> Path:
+    """The full state of a :class:`~galsph.simulation.Simulation` into its restart file."""
+    line = sim.timeline
+    scalars = {"timeline": {"segment": line.segment, "segment_begin": line.segment_begin,
+                            "ti_current": line.ti_current},
+               "outputs": sim.outputs.counters(), "step_count": sim.step_count,
+               "time": sim.time, "energy_initial": sim.energy_initial,
+               "energy_error": sim.energy_error, "wallclock_s": sim.timers.elapsed,
+               "parameters": sim.parameters, "source": sim.source,
+               "flag_entropy": sim.flag_entropy,
+               "box_size": None if sim.box_size is None else sim.box_size.tolist()}
+    return write_restart(sim.output_dir, sim.particles,
+                         {"time_bin": line.time_bin, "ti_begin": line.ti_begin,
+                          "ti_end": line.ti_end}, scalars)
+
+
+def resume(simulation_class, output_dir, ic=None, parameter_file=None, overrides=(),
+           **kwargs):
+    """A simulation continuing from ``OUTDIR/restart/restart.hdf5`` (see
+    :meth:`galsph.simulation.Simulation.from_restart`)."""
+    from galsph.io.ic import resolve_run_parameters
+
+    path = restart_path(output_dir)
+    if not path.exists():
+        raise FileNotFoundError(f"no restart file {path}: run without --restart first "
+                                f"(with Restarts:enable:1, or stop it by signal or a "
+                                f"'stop' file)")
+    particles, arrays, scalars = read_restart(path)
+    parameters = scalars["parameters"]
+    old_end = parameters["TimeIntegration"]["time_end"]
+    if ic is not None:
+        given = resolve_run_parameters(ic, parameter_file, overrides)[1]
+        parameters = check_resume_parameters(parameters, given, scalars["time"],
+                                             f"--restart of {scalars['source']}")
+    sim = simulation_class(particles, parameters, output_dir=output_dir,
+                           box_size=scalars["box_size"], source=scalars["source"],
+                           flag_entropy=scalars["flag_entropy"], **kwargs)
+    sim.started = True
+    sim.open_outputs(resume_step=scalars["step_count"], previous_end=old_end)
+    sim.timeline.restore({**scalars["timeline"], **arrays})
+    sim.outputs.set_counters(scalars["outputs"])
+    sim.step_count = scalars["step_count"]
+    sim.energy_initial, sim.energy_error = scalars["energy_initial"], scalars["energy_error"]
+    sim.timers.started -= scalars["wallclock_s"]
+    (sim.output_dir / "stop").unlink(missing_ok=True)
+    if sim.timeline.at_segment_end and not sim.timeline.finished:  # an extended run
+        sim.tree = sim.build_tree()
+        sim.begin_steps(np.arange(particles.n))
+    sim.say(f"galsph: resumed {sim.source} from {path} at step {sim.step_count}, "
+            f"t = {sim.time:.10g}")
+    return sim
