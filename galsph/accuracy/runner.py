@@ -110,7 +110,7 @@ def run_point(sweep: Sweep, point: dict, workdir: Path) -> dict:
         errors = {"energy_error": energy_error_max(case / "out")}
     else:
         errors = _scene_errors(sweep, scene, case / "out")
-    if sim.has_gravity and "energy_error" in errors:
+    if sim.physics["gravity"] != "off" and "energy_error" in errors:
         # the statistics' tree-potential figure is kept beside it, to show what it adds
         errors["energy_error_tree"] = errors["energy_error"]
         errors["energy_error"] = energy_error_direct(

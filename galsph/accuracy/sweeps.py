@@ -100,7 +100,7 @@ SWEEPS = {
                      # theta 0.9 is not swept here: 2.3-6.9 times the energy error of 0.6 at
                      # every N in three full sweeps, for 10-20 % less time (README)
                      {"Gravity:theta": (0.4,), "Gravity:opening": ("relative",),
-                      "SPH:CFL_condition": (0.075, 0.3),
+                      "SPH:CFL_condition": (0.0375, 0.15),
                       "SPH:neighbours": (Scaled(0.75), Scaled(1.5)),
                       # dt_max, not eta, caps the steps of the slowly falling outer gas
                       # (its gravity step sqrt(2 eta eps / |a|) is longer), and most of the
@@ -121,7 +121,7 @@ SWEEPS = {
     "sod": {
         False: Sweep("sod", "resolution", (32, 64, 128), 64,
                      {"SPH:kernel": ("cubic_spline", "wendland_c6"),
-                      "SPH:CFL_condition": (0.075, 0.3), "SPH:viscosity_alpha": (0.4, 1.6),
+                      "SPH:CFL_condition": (0.0375, 0.15), "SPH:viscosity_alpha": (0.4, 1.6),
                       "SPH:viscosity_switch": ("cullen_dehnen",)},
                      (32, 64), ("L1_rho", "L1_v_x", "L1_P")),
         True: Sweep("sod", "resolution", (16, 32), 32, {}, (), ("L1_rho", "L1_v_x", "L1_P")),
@@ -129,7 +129,7 @@ SWEEPS = {
     "sedov": {
         False: Sweep("sedov", "resolution", (24, 32, 48), 48,
                      {"SPH:kernel": ("wendland_c4", "wendland_c2"),
-                      "SPH:CFL_condition": (0.075, 0.3), "SPH:viscosity_alpha": (0.4, 1.6),
+                      "SPH:CFL_condition": (0.0375, 0.15), "SPH:viscosity_alpha": (0.4, 1.6),
                       "SPH:viscosity_switch": ("cullen_dehnen",)},
                      (24, 32), ("L1_rho", "shock_radius_error", "energy_error")),
         True: Sweep("sedov", "resolution", (16, 24, 32), 24, {}, (),
