@@ -23,7 +23,8 @@ from pathlib import Path
 import numpy as np
 
 from galsph.references.evrard1d import (DEFAULT_DIRECTORY, energy_maxima, log_density_difference,
-                                        solve_evrard, write_reference)
+                                        solve_evrard)
+from galsph.references.evrard1d_files import write_reference
 
 DEFAULT_PROFILE_TIMES = (0.5, 0.8, 1.0, 2.0, 3.0)
 

@@ -14,8 +14,8 @@ import numpy as np
 import pytest
 
 from galsph.references.evrard1d import (ENERGY_COLUMNS, PROFILE_COLUMNS, energy_maxima,
-                                        load_reference, log_density_difference, solve_evrard,
-                                        write_reference)
+                                        log_density_difference, solve_evrard)
+from galsph.references.evrard1d_files import load_reference, write_reference
 
 ALL_PROFILE_TIMES = (0.5, 0.8, 1.0, 2.0, 3.0)
 

@@ -5,11 +5,13 @@ engine, and ships its result as small text files in ``tests/data``:
 
 :mod:`galsph.references.evrard1d`
     The Evrard (1988) adiabatic collapse, by a spherically symmetric Lagrangian finite-difference
-    hydrodynamics solver with exact enclosed-mass gravity.
+    hydrodynamics solver with exact enclosed-mass gravity (its tables:
+    :mod:`galsph.references.evrard1d_files`).
 """
 
-from galsph.references.evrard1d import (EvrardSolution, energy_maxima, load_reference,
-                                        log_density_difference, solve_evrard, write_reference)
+from galsph.references.evrard1d import (EvrardSolution, energy_maxima, log_density_difference,
+                                        solve_evrard)
+from galsph.references.evrard1d_files import load_reference, write_reference
 
 __all__ = ["EvrardSolution", "solve_evrard", "write_reference", "load_reference",
            "energy_maxima", "log_density_difference"]

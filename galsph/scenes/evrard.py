@@ -150,7 +150,7 @@ PROFILE_BINS = 50
 DIMENSIONLESS_UNITS = UnitSystem(1.0, 1.0, 1.0, 1.0)
 """SWIFT's idealised-test convention: cgs units of 1 and G = 1."""
 
-REFERENCE_MODULE = "galsph.references.evrard1d"
+REFERENCE_MODULE = "galsph.references"
 
 
 # --- the analytic initial state (M = R = G = 1) ---
@@ -357,7 +357,8 @@ def make_ic_from_args(args) -> SceneIC:
 # --- comparison with the 1D reference ---
 
 def reference_module():
-    """:mod:`galsph.references.evrard1d`, imported on first use (IC generation needs none of it)."""
+    """:mod:`galsph.references` (the 1D solver and its tables), imported on first use (IC
+    generation needs none of it)."""
     return importlib.import_module(REFERENCE_MODULE)
 
 
