@@ -2,13 +2,16 @@
 
 import numpy as np
 import pytest
+from scipy.integrate import quad
 
 from galsph.config import PARAMETERS
 from galsph.gravity import accelerations, potentials
 from galsph.gravity.direct import direct_gravity, potential_energy
-from galsph.gravity.softening import softened_force_factor, softened_potential
+from galsph.gravity.softening import (SPLINE_SUPPORT_FACTOR, softened_force_factor,
+                                      softened_potential)
 from galsph.gravity.tree import tree_gravity
 from galsph.scenes.plummer import sample_plummer
+from galsph.sph.kernels import KERNELS
 from galsph.tree import build_tree
 
 N_PLUMMER = 10_000
@@ -19,22 +22,27 @@ EPSILON = 0.01
 
 def test_potential_at_zero_is_plummer_equivalent():
     epsilon = 0.3
+    # exact identity (W2(0) = -14/5); the tolerance is a round-off floor (measured 1.1e-16)
     assert softened_potential(0.0, 2.8 * epsilon) == pytest.approx(-1.0 / epsilon, rel=1e-14)
 
 
 def test_kernel_is_newtonian_beyond_support_and_continuous_at_it():
     h = 0.7
+    # Exact beyond h (the same expression); tolerances are round-off floors (measured 0, 1.1e-16)
     for r in (h, 1.3 * h, 10 * h):
         assert softened_potential(r, h) == pytest.approx(-1.0 / r, rel=1e-14)
         assert softened_force_factor(r, h) == pytest.approx(r ** -3, rel=1e-14)
+    # Just inside h the spline pieces equal the Newtonian forms: the kernel mass outside r is
+    # O((1 - r/h)^4) = 1e-36 here, so only round-off is left (measured 4.4e-16 and 1.6e-15)
     below = h * (1 - 1e-9)
-    assert softened_potential(below, h) == pytest.approx(-1.0 / h, rel=1e-7)
-    assert softened_force_factor(below, h) == pytest.approx(h ** -3, rel=1e-7)
-    # Continuity of the two spline pieces at u = 1/2.
+    assert softened_potential(below, h) == pytest.approx(-1.0 / below, rel=5e-15)
+    assert softened_force_factor(below, h) == pytest.approx(below ** -3, rel=5e-15)
+    # Continuity of the two spline pieces at u = 1/2: the offset of 1e-12 in r moves them by
+    # ~1e-12 (measured 6.8e-13 and 1.4e-12); a jump between the pieces would be O(1)
     assert softened_potential(0.5 * h * (1 - 1e-12), h) == pytest.approx(
-        softened_potential(0.5 * h, h), rel=1e-9)
+        softened_potential(0.5 * h, h), rel=3e-12)
     assert softened_force_factor(0.5 * h * (1 - 1e-12), h) == pytest.approx(
-        softened_force_factor(0.5 * h, h), rel=1e-9)
+        softened_force_factor(0.5 * h, h), rel=3e-12)
 
 
 def test_force_is_minus_gradient_of_potential():
@@ -43,14 +51,58 @@ def test_force_is_minus_gradient_of_potential():
     for r in np.linspace(0.01, 1.5, 40):
         derivative = (softened_potential(r + step, h) - softened_potential(r - step, h)) / (
             2 * step)
-        # a = -G m f r_vec = -dphi/dr r_hat  =>  f r = dphi/dr
-        assert softened_force_factor(r, h) * r == pytest.approx(derivative, rel=1e-6, abs=1e-8)
+        # a = -G m f r_vec = -dphi/dr r_hat  =>  f r = dphi/dr; central difference of step 1e-6:
+        # truncation ~1e-12, round-off ~1e-10 (measured 4.8e-10 at worst)
+        assert softened_force_factor(r, h) * r == pytest.approx(derivative, rel=1.5e-9)
 
 
 def test_zero_softening_is_newtonian_without_self_term():
     assert softened_potential(0.0, 0.0) == 0.0
     assert softened_force_factor(0.0, 0.0) == 0.0
     assert softened_potential(2.0, 0.0) == -0.5
+
+
+# --- the softened potential is that of the kernel's density (Poisson) -------------------------
+
+def spline_support_points(epsilon):
+    """Radii 0.01 h .. 1.5 h (h = SPLINE_SUPPORT_FACTOR epsilon), away from the spline's joins
+    at h / 2 and h (where W' jumps, so a finite difference across them is not a derivative)."""
+    h = SPLINE_SUPPORT_FACTOR * epsilon
+    u = np.linspace(0.01, 1.5, 300)
+    u = u[(np.abs(u - 0.5) > 2e-3) & (np.abs(u - 1.0) > 2e-3)]
+    return u * h, h
+
+
+@pytest.mark.parametrize("epsilon", [0.01, 0.3])
+def test_softened_potential_solves_poisson_for_the_kernel_density(epsilon):
+    # del^2 phi = (1/r^2) d/dr (r^2 dphi/dr) = phi'' + 2 phi' / r = 4 pi W(r, h) per unit G m,
+    # W the cubic-spline SPH kernel of support h = 2.8 epsilon (0 beyond h: phi = -1/r there),
+    # by central differences of phi with step 1e-4 h (truncation ~1e-8, round-off ~1e-8)
+    r, h = spline_support_points(epsilon)
+    step = 1e-4 * h
+    phi = np.vectorize(lambda x: softened_potential(x, h))
+    centre, plus, minus = phi(r), phi(r + step), phi(r - step)
+    laplacian = (plus - 2.0 * centre + minus) / step ** 2 + (plus - minus) / (step * r)
+    density = 4.0 * np.pi * KERNELS["cubic_spline"].W(r, h)
+    error = np.abs(laplacian - density) / density.max()
+    print(f"epsilon {epsilon}: max |del^2 phi - 4 pi W| / (4 pi W(0)) = {error.max():.2e}")
+    assert error.max() < 1e-7  # measured 3.1e-8 (both epsilon)
+
+
+@pytest.mark.parametrize("epsilon", [0.01, 0.3])
+def test_softened_force_encloses_the_kernel_mass(epsilon):
+    # Gauss: |a| r^2 / (G m) = r^3 f(r) = M(<r) / m = int_0^r 4 pi s^2 W(s, h) ds (1 beyond h)
+    r, h = spline_support_points(epsilon)
+    kernel = KERNELS["cubic_spline"]
+    enclosed = np.array([quad(lambda s: 4.0 * np.pi * s ** 2 * kernel.W(s, h), 0.0, min(x, h),
+                              points=[0.5 * h] if x > 0.5 * h else None, epsabs=0.0,
+                              epsrel=1e-13)[0] for x in r])
+    from_force = r ** 3 * np.array([softened_force_factor(x, h) for x in r])
+    error = np.abs(from_force - enclosed) / enclosed
+    print(f"epsilon {epsilon}: max |r^3 f - M(<r)| / M(<r) = {error.max():.2e}")
+    assert enclosed[-1] == pytest.approx(1.0, rel=1e-14)  # the kernel holds the unit mass
+    # measured 6.0e-15 (epsilon 0.3) and 1.0e-14 (0.01): round-off of the polynomial and quadrature
+    assert error.max() < 3e-14
 
 
 # --- tree vs direct ---------------------------------------------------------------------------
@@ -71,7 +123,9 @@ def test_direct_summation_conserves_momentum(plummer):
     _, masses, acc, _, _ = plummer
     total = (masses[:, None] * acc).sum(axis=0)
     scale = (masses[:, None] * np.abs(acc)).sum()
-    assert np.all(np.abs(total) < 1e-12 * scale)
+    # antisymmetric pair sums: round-off only (measured 3.5e-17 of the scale; a pair counted
+    # once would leave ~1e-4), so the bound is a round-off floor, not 3x the measurement
+    assert np.all(np.abs(total) < 1e-15 * scale)
 
 
 def test_default_accuracy(plummer):
@@ -79,10 +133,10 @@ def test_default_accuracy(plummer):
     everyone = np.arange(positions.shape[0])
     acc, pot, counts = tree_gravity(tree, everyone, 1.0)
     errors = relative_errors(acc, acc_direct)
-    assert np.sqrt(np.mean(errors ** 2)) <= 1e-3
-    assert np.percentile(errors, 99) <= 5e-3
+    assert np.sqrt(np.mean(errors ** 2)) <= 1e-3  # measured 5.7e-4 (theta 0.6)
+    assert np.percentile(errors, 99) <= 5e-3  # measured 2.0e-3
     energy, energy_direct = 0.5 * np.sum(masses * pot), 0.5 * np.sum(masses * pot_direct)
-    assert abs(energy / energy_direct - 1) <= 1e-3
+    assert abs(energy / energy_direct - 1) <= 1.2e-5  # measured 4.3e-6
     assert counts["particle_interactions"] > 0 and counts["node_interactions"] > 0
 
 
@@ -92,6 +146,7 @@ def test_error_falls_as_theta_tightens(plummer):
     rms = [np.sqrt(np.mean(relative_errors(tree_gravity(tree, everyone, 1.0, theta=theta)[0],
                                            acc_direct) ** 2))
            for theta in (1.0, 0.8, 0.6, 0.4)]
+    # measured 3.6e-3, 1.4e-3, 5.7e-4, 1.3e-4
     assert all(a > b for a, b in zip(rms, rms[1:]))
     assert rms[-1] < 3e-4
 
@@ -103,8 +158,9 @@ def test_relative_criterion_error_falls_with_alpha(plummer):
     rms = [np.sqrt(np.mean(relative_errors(
         tree_gravity(tree, everyone, 1.0, opening="relative", alpha=alpha, acc_old=acc_old)[0],
         acc_direct) ** 2)) for alpha in (0.02, 0.005, 0.001)]
+    # measured 9.5e-4, 3.1e-4, 9.1e-5
     assert all(a > b for a, b in zip(rms, rms[1:]))
-    assert rms[1] < 3e-3
+    assert rms[1] < 9e-4
 
 
 def test_relative_criterion_without_last_acceleration_takes_it_from_a_geometric_pass(plummer):
@@ -140,24 +196,28 @@ def test_active_subset_matches_full_computation(plummer):
     np.testing.assert_array_equal(pot, pot_all[active])
     acc_direct, _ = direct_gravity(positions, tree.masses[np.argsort(tree.order)], EPSILON, 1.0,
                                    targets=active)
-    assert np.sqrt(np.mean(relative_errors(acc, acc_direct) ** 2)) <= 1e-3
+    assert np.sqrt(np.mean(relative_errors(acc, acc_direct) ** 2)) <= 1e-3  # measured 5.5e-4
 
 
 def test_functional_api_matches_direct_and_tree(plummer):
     positions, masses, acc_direct, pot_direct, _ = plummer
     small = slice(0, 500)
     acc = accelerations(positions[small], masses[small], EPSILON, method="direct")
+    # the same kernel behind the front: identical (measured 0); rtol is a round-off floor
     np.testing.assert_allclose(acc, direct_gravity(positions[small], masses[small], EPSILON,
                                                    1.0)[0], rtol=1e-12)
     acc = accelerations(positions, masses, EPSILON)
-    assert np.sqrt(np.mean(relative_errors(acc, acc_direct) ** 2)) <= 1e-3
+    assert np.sqrt(np.mean(relative_errors(acc, acc_direct) ** 2)) <= 1e-3  # measured 5.7e-4
     pot = potentials(positions, masses, np.full(masses.size, EPSILON), G=2.0, theta=0.5)
-    np.testing.assert_allclose(pot, 2.0 * pot_direct, rtol=2e-3)
+    np.testing.assert_allclose(pot, 2.0 * pot_direct, rtol=3.5e-4)  # measured 1.2e-4 at worst
     acc = accelerations(positions, masses, EPSILON, opening="relative", alpha=0.002)
-    assert np.sqrt(np.mean(relative_errors(acc, acc_direct) ** 2)) <= 3e-3
+    # measured 1.6e-4
+    assert np.sqrt(np.mean(relative_errors(acc, acc_direct) ** 2)) <= 4.5e-4
 
 
 def test_two_particles_exact():
+    # beyond the softening the pair force is exactly Newtonian (measured error 0; the
+    # tolerances are round-off floors)
     positions = np.array([[0.0, 0.0, 0.0], [2.0, 0.0, 0.0]])
     acc = accelerations(positions, [1.0, 3.0], 0.1, G=2.0)
     np.testing.assert_allclose(acc, [[1.5, 0, 0], [-0.5, 0, 0]], rtol=1e-12)
@@ -167,6 +227,7 @@ def test_two_particles_exact():
 
 def test_potential_energy_counts_each_pair_once():
     # two particles beyond the softening: W = -G m1 m2 / r; one particle: no pairs, W = 0
+    # (exact: measured error 0, rel is a round-off floor)
     positions = np.array([[0.0, 0.0, 0.0], [2.0, 0.0, 0.0]])
     assert potential_energy(positions, [1.0, 3.0], 0.1, G=2.0) == pytest.approx(-3.0, rel=1e-14)
     assert potential_energy(positions[:1], [1.0], 0.1, G=2.0) == 0.0
@@ -181,6 +242,7 @@ def test_potential_energy_is_half_the_sum_of_direct_potentials(n):
     masses = rng.uniform(0.5, 1.5, n)
     softening = rng.uniform(0.05, 0.5, n)
     _, pot = direct_gravity(positions, masses, softening, 1.5)
+    # the same pair terms summed in another order: round-off only (measured <= 2.2e-16)
     assert potential_energy(positions, masses, softening, 1.5) == \
         pytest.approx(0.5 * np.sum(masses * pot), rel=1e-12)
 
