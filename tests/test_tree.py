@@ -69,7 +69,7 @@ def test_node_moments_match_their_particles(plummer_tree):
              np.sum(3 * m * d[:, 0] * d[:, 2]), np.sum(3 * m * d[:, 1] * d[:, 2])]
         scale = m.sum() * max(r2.max(), 1e-30)
         np.testing.assert_allclose(tree.quadrupole[node], q, atol=1e-10 * scale)
-        assert tree.max_softening[node] == pytest.approx(2.8 * tree.softening[k].max())
+        assert tree.max_softening[node] == tree.softening[k].max()
         np.testing.assert_array_equal(tree.box_min[node], x.min(axis=0))
         np.testing.assert_array_equal(tree.box_max[node], x.max(axis=0))
         # Particles lie inside the node's cell.

@@ -61,9 +61,11 @@ from galsph.gravity.softening import (SPLINE_SUPPORT_FACTOR, softened_force_fact
                                       softened_potential)
 
 OPENING_CRITERIA = {"geometric": 0, "relative": 1}
-#: Largest number of particles sharing one walk. Measured on 2 cores, Plummer 1e6, theta 0.8:
-#: 32 and 64 within noise of each other, 8-16 and 128 slower (walk cost vs list length).
-DEFAULT_GROUP_SIZE = 32
+#: Largest number of particles sharing one gravity walk. Measured on 2 cores, Plummer 1e6,
+#: theta 0.8: 32 and 64 within noise of each other, 8-16 and 128 slower (walk cost vs list
+#: length). Tuned apart from :data:`galsph.sph.neighbours.SPH_GROUP_SIZE` (another walk, other
+#: costs); the two agree today by measurement, not by construction.
+GRAVITY_GROUP_SIZE = 32
 #: Extension of a node's cell, in units of its side l, within which a target forces the node
 #: open (GADGET-2 uses 0.6 l around the centre, i.e. 1.2 half widths).
 BOX_EXTENSION = 0.6
@@ -223,7 +225,9 @@ def _pack_nodes(tree):
             records[node, _COM + d] = tree.com[node, d]
         records[node, _EXTENT] = 2.0 * BOX_EXTENSION * tree.half_width[node]
         records[node, _MASS] = tree.mass[node]
-        records[node, _SUPPORT] = tree.max_softening[node]
+        # Spline support of the largest softening: 2.8 max(eps) = max(2.8 eps) exactly
+        # (rounding is monotonic), so the tree stores the softening, not the support.
+        records[node, _SUPPORT] = SPLINE_SUPPORT_FACTOR * tree.max_softening[node]
         records[node, _SIDE2] = 4.0 * tree.half_width[node] ** 2
         for c in range(6):
             records[node, _QUAD + c] = tree.quadrupole[node, c]
@@ -421,7 +425,7 @@ def _inverse_permutation(order):
 
 
 def tree_gravity(tree, active, G, opening=None, theta=None, alpha=None, acc_old=None,
-                 group_size=DEFAULT_GROUP_SIZE):
+                 group_size=GRAVITY_GROUP_SIZE):
     """Tree accelerations and potentials of the active particles.
 
     Parameters
@@ -492,8 +496,9 @@ def tree_gravity(tree, active, G, opening=None, theta=None, alpha=None, acc_old=
     pot = np.zeros(active.shape[0])
     n_chunks = max(1, min(group_first.shape[0], 64 * numba.get_num_threads()))
     records, links = _pack_nodes(tree)
-    n_particle, n_node = _walk_groups(tree, records, links, group_first, group_count, active_slot, acc_old_tree, criterion, theta,
-                                      alpha, float(G), n_chunks, acc, pot)
+    n_particle, n_node = _walk_groups(tree, records, links, group_first, group_count,
+                                      active_slot, acc_old_tree, criterion, theta, alpha,
+                                      float(G), n_chunks, acc, pot)
     counts = {"particle_interactions": int(n_particle), "node_interactions": int(n_node),
               "groups": int(group_first.shape[0])}
     for name, value in first_counts.items():

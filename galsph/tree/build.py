@@ -22,7 +22,7 @@ Algorithm
    ``i`` is ``i + 1`` and ``next_node[i] = i + (size of i's subtree)`` (``-1`` past the end).
 5. Moments bottom-up (reverse pre-order): mass, centre of mass, traceless quadrupole about the
    centre of mass (children combined with the parallel-axis theorem), largest softening
-   support inside, tight bounding box of the node's particles.
+   inside, tight bounding box of the node's particles.
 
 References
 ----------
@@ -43,9 +43,6 @@ from numba import njit, prange
 
 #: Bits per dimension of a Morton key (3 x 21 = 63 bits fit an int64).
 MORTON_BITS = 21
-#: Spline support of the softened potential in units of the Plummer-equivalent softening
-#: (Springel 2005, eq. 4: h = 2.8 epsilon).
-SPLINE_SUPPORT_FACTOR = 2.8
 
 
 class Tree(NamedTuple):
@@ -78,7 +75,8 @@ class Tree(NamedTuple):
         Traceless quadrupole about ``com``, ``Q_ab = sum m (3 x_a x_b - r^2 delta_ab)``, stored
         as (xx, yy, zz, xy, xz, yz).
     max_softening : (n_nodes,) float64
-        Largest spline support ``h = 2.8 epsilon`` of the node's particles.
+        Largest Plummer-equivalent softening epsilon of the node's particles (the gravity walk
+        scales it to the spline support, :mod:`galsph.gravity.softening`).
     box_min, box_max : (n_nodes, 3) float64
         Tight bounding box of the node's particles (for neighbour searches).
     positions : (N, 3) float64
@@ -271,7 +269,7 @@ def _leaf_moments(is_leaf, first, count, positions, masses, softening, mass, com
         cx = 0.0
         cy = 0.0
         cz = 0.0
-        h_max = 0.0
+        eps_max = 0.0
         for d in range(3):
             box_min[node, d] = positions[lo, d]
             box_max[node, d] = positions[lo, d]
@@ -281,7 +279,7 @@ def _leaf_moments(is_leaf, first, count, positions, masses, softening, mass, com
             cx += m * positions[k, 0]
             cy += m * positions[k, 1]
             cz += m * positions[k, 2]
-            h_max = max(h_max, SPLINE_SUPPORT_FACTOR * softening[k])
+            eps_max = max(eps_max, softening[k])
             for d in range(3):
                 box_min[node, d] = min(box_min[node, d], positions[k, d])
                 box_max[node, d] = max(box_max[node, d], positions[k, d])
@@ -298,7 +296,7 @@ def _leaf_moments(is_leaf, first, count, positions, masses, softening, mass, com
         com[node, 2] = cz
         for c in range(6):
             quadrupole[node, c] = q[c]
-        max_softening[node] = h_max
+        max_softening[node] = eps_max
 
 
 @njit(cache=True)
@@ -333,7 +331,7 @@ def _internal_moments(is_leaf, next_node, mass, com, quadrupole, max_softening, 
         cx = 0.0
         cy = 0.0
         cz = 0.0
-        h_max = 0.0
+        eps_max = 0.0
         child = node + 1
         for d in range(3):
             box_min[node, d] = box_min[child, d]
@@ -344,7 +342,7 @@ def _internal_moments(is_leaf, next_node, mass, com, quadrupole, max_softening, 
             cx += m * com[child, 0]
             cy += m * com[child, 1]
             cz += m * com[child, 2]
-            h_max = max(h_max, max_softening[child])
+            eps_max = max(eps_max, max_softening[child])
             for d in range(3):
                 box_min[node, d] = min(box_min[node, d], box_min[child, d])
                 box_max[node, d] = max(box_max[node, d], box_max[child, d])
@@ -371,7 +369,7 @@ def _internal_moments(is_leaf, next_node, mass, com, quadrupole, max_softening, 
         com[node, 2] = cz
         for c in range(6):
             quadrupole[node, c] = q[c]
-        max_softening[node] = h_max
+        max_softening[node] = eps_max
 
 
 @njit(cache=True, parallel=True)
