@@ -53,7 +53,7 @@ import numpy as np
 from numba import njit, prange
 
 from galsph.sph.kernels import FASTMATH, kernel_dw_dr, kernel_w_dw
-from galsph.sph.neighbours import (DEFAULT_GROUP_SIZE, gather_candidates, minimum_image,
+from galsph.sph.neighbours import (SPH_GROUP_SIZE, gather_candidates, minimum_image,
                                    node_reach, prepare_targets, tree_order_field,
                                    validate_common)
 
@@ -340,7 +340,7 @@ def _final_sums(kernel_id, h, xi, yi, zi, vxi, vyi, vzi, cand, n_c, box_size, ha
 
 def compute_density(tree, positions, velocities, masses, smoothing_length, active, n_gas,
                     kernel_id, neighbours, h_tolerance=1e-4, box_size=None, h_min=0.0,
-                    h_max=np.inf, group_size=DEFAULT_GROUP_SIZE) -> DensityResult:
+                    h_max=np.inf, group_size=SPH_GROUP_SIZE) -> DensityResult:
     """Smoothing lengths, densities, grad-h factors, div v and |curl v| of the active gas.
 
     Parameters

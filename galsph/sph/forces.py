@@ -50,7 +50,7 @@ import numpy as np
 from numba import njit, prange
 
 from galsph.sph.kernels import FASTMATH, kernel_dw_dr
-from galsph.sph.neighbours import (DEFAULT_GROUP_SIZE, gather_candidates, minimum_image,
+from galsph.sph.neighbours import (SPH_GROUP_SIZE, gather_candidates, minimum_image,
                                    node_reach, prepare_targets, tree_order_field,
                                    validate_common)
 
@@ -229,7 +229,7 @@ def _force_groups(positions, velocities, masses, h_tree, pterm_tree, rho_tree, c
 def compute_hydro_forces(tree, positions, velocities, masses, smoothing_length, density,
                          grad_h, pressure, sound_speed, balsara, active, n_gas, kernel_id,
                          viscosity_alpha, gamma, box_size=None,
-                         group_size=DEFAULT_GROUP_SIZE) -> HydroResult:
+                         group_size=SPH_GROUP_SIZE) -> HydroResult:
     """Hydrodynamic accelerations, entropy rates and signal velocities of the active gas.
 
     Parameters

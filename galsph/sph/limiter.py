@@ -26,7 +26,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
-from galsph.sph.neighbours import (DEFAULT_GROUP_SIZE, gather_candidates, minimum_image,
+from galsph.sph.neighbours import (SPH_GROUP_SIZE, gather_candidates, minimum_image,
                                    node_reach, prepare_targets, tree_order_field)
 
 
@@ -76,7 +76,7 @@ def _min_bins(positions, h_tree, target_tree, candidate_reach, bin_tree, box_min
 
 
 def min_neighbour_bin(tree, smoothing_length, time_bin, n_gas, box_size=None, targets=None,
-                      candidates=None, group_size=DEFAULT_GROUP_SIZE):
+                      candidates=None, group_size=SPH_GROUP_SIZE):
     """Smallest time bin among gas neighbours (``r_ij < max(h_i, h_j)``, itself included).
 
     Parameters

@@ -32,7 +32,7 @@ Barnes (1990), J. Comp. Phys. 87, 161 (grouped walks); Springel (2005), MNRAS 36
 
 Parameters read
 ---------------
-None (``group_size`` is passed by the caller; default :data:`DEFAULT_GROUP_SIZE`).
+None (``group_size`` is passed by the caller; default :data:`SPH_GROUP_SIZE`).
 """
 
 from __future__ import annotations
@@ -42,8 +42,9 @@ from numba import njit, prange
 
 #: Largest number of tree particles sharing one neighbour walk (speed only; results do not
 #: depend on it). Measured on 2 cores, 1e5 perturbed lattice: 32-128 within noise, 16 is
-#: ~15 % slower (force pass).
-DEFAULT_GROUP_SIZE = 32
+#: ~15 % slower (force pass). Tuned apart from the gravity walk's
+#: :data:`galsph.gravity.tree.GRAVITY_GROUP_SIZE`.
+SPH_GROUP_SIZE = 32
 
 
 @njit(cache=True, inline="always")
