@@ -1,9 +1,13 @@
-"""The internal unit system (DESIGN §2.1).
+"""The internal unit system (DESIGN §2.1) and the physical constants galsph uses.
 
 Internal units are three cgs numbers (length, mass, velocity) plus the gravitational constant G
 expressed in them. The default is GADGET's: 1 kpc, 1e10 Msun, 1 km/s (time unit ~0.978 Gyr,
 G ~ 43009). Idealised scenes use ``UnitLength_in_cgs = UnitMass_in_cgs = UnitVelocity_in_cgs = 1``
 with ``PhysicalConstants: G: 1`` (SWIFT convention), stored in their IC's ``/Parameters``.
+
+The gas temperature, ``T = (gamma - 1) mu m_p u / k_B`` (:func:`gas_temperature`), and its mean
+molecular weight (:data:`MEAN_MOLECULAR_WEIGHT`, fully ionised primordial gas) are defined here
+once for the scenes and the analysis.
 
 Conversions are built with astropy.units/constants, never with hand-typed constants.
 
@@ -17,11 +21,36 @@ from dataclasses import dataclass
 
 import astropy.constants as const
 import astropy.units as u
+import numpy as np
 
 KPC_IN_CM = float(u.kpc.to(u.cm))
 MSUN_IN_G = float(u.Msun.to(u.g))
 KM_S_IN_CM_S = float((u.km / u.s).to(u.cm / u.s))
+GYR_IN_S = float(u.Gyr.to(u.s))
 GRAVITATIONAL_CONSTANT_CGS = float(const.G.cgs.value)
+PROTON_MASS_G = float(const.m_p.cgs.value)
+BOLTZMANN_ERG_K = float(const.k_B.cgs.value)
+#: mu of fully ionised primordial gas (X = 0.76, Y = 0.24).
+MEAN_MOLECULAR_WEIGHT = 0.59
+
+
+def gas_temperature(specific_energy_cgs, gamma, mu=MEAN_MOLECULAR_WEIGHT):
+    """Temperature ``T = (gamma - 1) mu m_p u / k_B`` in K of gas with specific energy u.
+
+    Parameters
+    ----------
+    specific_energy_cgs : array_like of float
+        Specific internal energy u in erg/g.
+    gamma : float
+        Adiabatic index.
+    mu : float, optional
+        Mean molecular weight (default :data:`MEAN_MOLECULAR_WEIGHT`).
+
+    Returns
+    -------
+    ndarray
+    """
+    return (gamma - 1.0) * mu * PROTON_MASS_G * np.asarray(specific_energy_cgs) / BOLTZMANN_ERG_K
 
 
 @dataclass(frozen=True)
@@ -70,7 +99,7 @@ class UnitSystem:
 
     def describe(self) -> str:
         """One line for the start-up banner."""
-        t_gyr = self.time_cgs / float(u.Gyr.to(u.s))
+        t_gyr = self.time_cgs / GYR_IN_S
         return (f"units: length {self.length_cgs:.6g} cm ({self.length_cgs / KPC_IN_CM:.6g} kpc), "
                 f"mass {self.mass_cgs:.6g} g ({self.mass_cgs / MSUN_IN_G:.6g} Msun), "
                 f"velocity {self.velocity_cgs:.6g} cm/s, time {self.time_cgs:.6g} s "

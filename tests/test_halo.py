@@ -10,7 +10,7 @@ import pytest
 from galsph.gravity import potentials
 from galsph.scenes import halo, hernquist, scene_by_name
 from galsph.simulation import Simulation
-from galsph.units import UnitSystem
+from galsph.units import GYR_IN_S, UnitSystem, gas_temperature
 
 UNITS = UnitSystem()
 M200 = 1e12 * 1.98841e33 / UNITS.mass_cgs
@@ -186,7 +186,7 @@ def test_cold_halo_gas_collapses_and_heats_towards_the_virial_temperature(tmp_pa
     factor ~100 below), and energy is conserved to 1 %."""
     from galsph.analysis.profiles import read_gas
 
-    gyr = halo.GYR_IN_S / UNITS.time_cgs
+    gyr = GYR_IN_S / UNITS.time_cgs
     # measured with the same IC (galsph ic halo --gas cold --spin 0.035 --n-dm 3000 --n-gas
     # 3000): T_mw / T_vir 0.009 at the start, 0.76 at 0.5 Gyr, 1.01 at 1 Gyr, 1.06 at 2 Gyr;
     # |dE/E| 4.9e-4; 12 min on 2 cores
@@ -200,7 +200,7 @@ def test_cold_halo_gas_collapses_and_heats_towards_the_virial_temperature(tmp_pa
         centre = np.average(gas["Coordinates"], axis=0, weights=gas["Masses"])
         inside = np.linalg.norm(gas["Coordinates"] - centre, axis=1) < model.r200
         u_cgs = gas["InternalEnergy"][inside] * UNITS.velocity_cgs ** 2
-        t = halo.temperature_of(u_cgs)
+        t = gas_temperature(u_cgs, halo.GAMMA)
         temperatures.append(np.average(t, weights=gas["Masses"][inside]))
     print("T_mw / T_vir:", np.round(np.array(temperatures) / t_vir, 3), "energy",
           sim.energy_error)

@@ -84,7 +84,8 @@ from scipy import integrate, interpolate
 
 from galsph.particles import DARK_MATTER, GAS, Particles
 from galsph.scenes import SceneIC, isotropic_directions, options_from_args, unit_system_layer
-from galsph.units import KPC_IN_CM, MSUN_IN_G, UnitSystem
+from galsph.units import (BOLTZMANN_ERG_K, GYR_IN_S, KPC_IN_CM, MEAN_MOLECULAR_WEIGHT,
+                          MSUN_IN_G, PROTON_MASS_G, UnitSystem)
 
 NAME = "halo"
 DESCRIPTION = ("isolated NFW or Hernquist dark-matter halo with gas, in hydrostatic "
@@ -105,11 +106,9 @@ DECAY_FRACTION = 0.1
 """NFW truncation: r_decay / r_200 (Kazantzidis et al. 2004)."""
 COLD_FRACTION = 0.01
 """Cold gas: u / u_hse."""
-MEAN_MOLECULAR_WEIGHT = 0.59
 GAMMA = 5.0 / 3.0
 GRID_POINTS = 4000
 """Points of the logarithmic radial grid of the profile, potential and DF tables."""
-GYR_IN_S = 3.15576e16
 
 
 # --- the profile ----------------------------------------------------------------------------
@@ -302,17 +301,7 @@ def r200_of(m200: float, G: float, units: UnitSystem) -> float:
 
 def virial_temperature(v200_cgs: float, mu: float = MEAN_MOLECULAR_WEIGHT) -> float:
     """T_vir = mu m_p V_200^2 / (2 k_B) in K."""
-    from astropy import constants
-
-    return float(mu * constants.m_p.cgs.value * v200_cgs ** 2 / (2.0 * constants.k_B.cgs.value))
-
-
-def temperature_of(u_cgs, mu: float = MEAN_MOLECULAR_WEIGHT, gamma: float = GAMMA):
-    """T = (gamma - 1) mu m_p u / k_B in K, u in erg/g."""
-    from astropy import constants
-
-    return (gamma - 1.0) * mu * constants.m_p.cgs.value * np.asarray(u_cgs) / \
-        constants.k_B.cgs.value
+    return float(mu * PROTON_MASS_G * v200_cgs ** 2 / (2.0 * BOLTZMANN_ERG_K))
 
 
 def recommended_softening(profile: HaloProfile, n: int) -> float:
