@@ -84,11 +84,6 @@ class UnitSystem:
         """The internal time unit in seconds."""
         return self.length_cgs / self.velocity_cgs
 
-    @property
-    def energy_cgs(self) -> float:
-        """The internal energy unit in erg."""
-        return self.mass_cgs * self.velocity_cgs ** 2
-
     @classmethod
     def from_parameters(cls, parameters: dict) -> "UnitSystem":
         """Build the unit system from a resolved parameter tree (see :mod:`galsph.config`)."""

@@ -31,11 +31,11 @@ def test_links_form_a_stackless_preorder_walk(plummer_tree):
     _, _, _, tree = plummer_tree
     n_nodes = tree.mass.size
     internal = np.flatnonzero(~tree.is_leaf)
-    assert np.all(tree.first_child[internal] == internal + 1)
-    assert np.all(tree.first_child[tree.is_leaf] == -1)
+    # Pre-order: an internal node's first child is node + 1 (the walks rely on it).
+    assert np.all(tree.parent[internal + 1] == internal)
     # Children of each internal node tile its particle range, in order.
     for node in internal:
-        child = tree.first_child[node]
+        child = node + 1
         start = tree.first[node]
         end = tree.next_node[node] if tree.next_node[node] >= 0 else n_nodes
         n_children = 0

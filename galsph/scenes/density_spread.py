@@ -89,13 +89,6 @@ def central_density(mass: float, scale: float) -> float:
     return 3.0 * mass / (4.0 * np.pi * scale ** 3)
 
 
-def default_softening(n_particles: int = DEFAULT_N_PARTICLES, contrast: float = DEFAULT_CONTRAST,
-                      mass_ratio: float = DEFAULT_MASS_RATIO) -> float:
-    """The Plummer rule for the clump, its N and scale (5.4e-4 by default)."""
-    parts = components(n_particles, contrast, mass_ratio)
-    return recommended_softening(parts["n_clump"], parts["scale_clump"])
-
-
 def recommended_parameters(softening: float) -> dict:
     """The parameter layer of the density-spread run (see the module docstring)."""
     return nbody_parameter_layer(TIME_END, DT_MAX, STATISTICS_INTERVAL, SNAPSHOT_INTERVAL,
@@ -134,7 +127,8 @@ def make_ic(*, n_particles: int = DEFAULT_N_PARTICLES, seed: int = 0,
     mass_ratio : float
         Clump mass over the diffuse sphere's.
     softening : float or None
-        Plummer-equivalent softening; ``None``: :func:`default_softening`.
+        Plummer-equivalent softening; ``None``: the Plummer rule for the clump, its N and
+        scale (:func:`galsph.scenes.plummer.recommended_softening`; 5.4e-4 by default).
     """
     n_particles = check_count(NAME, n_particles, minimum=4)
     contrast = check_positive(NAME, "--contrast", contrast)

@@ -173,11 +173,6 @@ def potential_energy() -> float:
     return -2.0 / 3.0
 
 
-def thermal_energy() -> float:
-    """Initial thermal energy U = M u = 0.05."""
-    return INTERNAL_ENERGY
-
-
 def free_fall_time() -> float:
     """Free-fall time of the mean density 3 / (4 pi): sqrt(3 pi / (32 G rho)) = 1.11.
 

@@ -61,8 +61,6 @@ class Tree(NamedTuple):
         Half the side length of the cell (the cell side is ``l = 2 * half_width``).
     first, count : (n_nodes,) int64
         The node's particles are tree positions ``first .. first + count - 1``.
-    first_child : (n_nodes,) int64
-        First child (``node + 1`` for internal nodes), ``-1`` for leaves.
     next_node : (n_nodes,) int64
         Node to visit after this one is accepted or finished (stackless walk); ``-1`` ends.
     is_leaf : (n_nodes,) bool
@@ -92,7 +90,6 @@ class Tree(NamedTuple):
     half_width: np.ndarray
     first: np.ndarray
     count: np.ndarray
-    first_child: np.ndarray
     next_node: np.ndarray
     is_leaf: np.ndarray
     parent: np.ndarray
@@ -221,7 +218,7 @@ def _build_topology(keys, leaf_size, origin, cube_size):
             is_leaf[node] = True
             continue
         # Split into the (at least two) non-empty octants at depth level + 1; push them in
-        # reverse so that octant 0 is popped (and numbered) first: first_child = node + 1.
+        # reverse so that octant 0 is popped (and numbered) first: the first child is node + 1.
         shift = 3 * (MORTON_BITS - level - 1)
         hi = lo + cnt
         ends = np.empty(9, dtype=np.int64)
@@ -241,19 +238,18 @@ def _build_topology(keys, leaf_size, origin, cube_size):
 
 
 @njit(cache=True)
-def _link_nodes(parent, is_leaf):
-    """``first_child`` and ``next_node`` of a pre-order node list (stackless walk links)."""
+def _link_nodes(parent):
+    """``next_node`` of a pre-order node list (the stackless walk's link; an internal node's
+    first child is ``node + 1``, so it needs no array)."""
     n_nodes = parent.shape[0]
     subtree = np.ones(n_nodes, dtype=np.int64)
     for i in range(n_nodes - 1, 0, -1):
         subtree[parent[i]] += subtree[i]
-    first_child = np.empty(n_nodes, dtype=np.int64)
     next_node = np.empty(n_nodes, dtype=np.int64)
     for i in range(n_nodes):
-        first_child[i] = -1 if is_leaf[i] else i + 1
         after = i + subtree[i]
         next_node[i] = after if after < n_nodes else -1
-    return first_child, next_node
+    return next_node
 
 
 @njit(cache=True, parallel=True)
@@ -433,7 +429,7 @@ def build_tree(positions, masses, softening, leaf_size=8) -> Tree:
     sorted_keys = keys[order]
     first, count, parent, is_leaf, center, half_width = _build_topology(
         sorted_keys, leaf_size, origin, cube_size)
-    first_child, next_node = _link_nodes(parent, is_leaf)
+    next_node = _link_nodes(parent)
     tree_positions = _gather_rows(positions, order)
     tree_masses = _gather(masses, order)
     tree_softening = _gather(softening, order)
@@ -448,8 +444,7 @@ def build_tree(positions, masses, softening, leaf_size=8) -> Tree:
                   quadrupole, max_softening, box_min, box_max)
     _internal_moments(is_leaf, next_node, mass, com, quadrupole, max_softening, box_min, box_max)
     return Tree(order=order, center=center, half_width=half_width, first=first, count=count,
-                first_child=first_child, next_node=next_node, is_leaf=is_leaf, parent=parent,
-                mass=mass,
-                com=com, quadrupole=quadrupole, max_softening=max_softening, box_min=box_min,
+                next_node=next_node, is_leaf=is_leaf, parent=parent, mass=mass, com=com,
+                quadrupole=quadrupole, max_softening=max_softening, box_min=box_min,
                 box_max=box_max, positions=tree_positions, masses=tree_masses,
                 softening=tree_softening)
