@@ -2,11 +2,12 @@
 steps of each, and their comparisons (DESIGN §4).
 
 The IC checks are SPH-free: densities are counted as mass per volume in lattice-aligned slabs
-(or in the whole state region), so they test the placement, not the SPH estimate. The few-step
+(or in the whole state region), so they test the placement, not the SPH estimate; the ICs are
+exact constructions, so their rtol = 1e-12 is a round-off floor, not a physics margin. The few-step
 runs use small lattices (a few thousand particles) and stop after two or three steps. The
 comparison tests run each scene briefly at low resolution and check the metrics against the
-reference at that time (the reference modules are imported by ``compare``); the comparisons at
-full resolution and t_end are ``slow``.
+reference at that time (the reference modules are imported by ``compare``), plus a quantity a
+frozen fluid would fail; the comparisons at full resolution and t_end are ``slow``.
 """
 
 import argparse
@@ -18,6 +19,7 @@ import pytest
 
 from galsph.config import default_parameters, merge_parameters
 from galsph.particles import GAS
+from galsph.references.noh import noh_solution
 from galsph.scenes import SCENES, SceneIC, noh, scene_by_name, sedov, sod, strong_shock
 from galsph.simulation import Simulation
 from galsph.units import UnitSystem
@@ -168,7 +170,9 @@ def test_binned_l1_and_front_position():
     assert sod.binned_l1(x, step, step, edges) == 0.0
     assert sod.binned_l1(x, step + 0.5, step, edges) == pytest.approx(0.5)
     front = sod.front_position(x, np.where(x < 0.42, 1.0, 0.0), 0.5, np.linspace(0, 1, 101))
-    assert front == pytest.approx(0.42, abs=0.01)
+    # the step lies on a bin edge, so interpolating between the two bin centres gives it exactly
+    # (measured error 5.6e-17; the bound is a round-off floor)
+    assert front == pytest.approx(0.42, abs=1e-12)
 
 
 # --- the cubes ---
@@ -250,66 +254,111 @@ def test_cli_ic_runs_a_few_hydro_only_steps(scene, tmp_path):
 
 
 # --- the comparisons (they import the references) ---
+# Short runs at the small resolutions: the metrics of compare() against the reference at that
+# time, each bound within ~3x of the value measured on the 2-core machine, and one check per
+# scene that a frozen fluid (the IC left standing) fails.
 
 def short_run(scene, tmp_path, time_end, resolution):
     path = tmp_path / f"{scene.NAME}.hdf5"
     subprocess.run([sys.executable, "-m", "galsph", "ic", scene.NAME, "-n", str(resolution),
                     "-o", str(path)], capture_output=True, text=True, check=True)
     out = tmp_path / "out"
-    Simulation.from_ic(path, output_dir=out, verbose=False,
-                       overrides=[f"TimeIntegration:time_end:{time_end!r}",
-                                  f"Snapshots:delta_time:{time_end!r}",
-                                  f"Statistics:delta_time:{time_end!r}"]).run()
-    return out
+    sim = Simulation.from_ic(path, output_dir=out, verbose=False,
+                             overrides=[f"TimeIntegration:time_end:{time_end!r}",
+                                        f"Snapshots:delta_time:{time_end!r}",
+                                        f"Statistics:delta_time:{time_end!r}"])
+    sim.run()
+    return out, sim
+
+
+# scene: (L1_rho, L1_v_x, L1_P, |dE/E|, relative error of the half-tube momentum), measured at
+# n = 8 after 8 dt_max. At this resolution the kernels (h = 0.45 dense, 0.9 thin with C4) are
+# wider than the waves have run, so the L1 errors are those of SPH's smoothing of the
+# interfaces (a frozen IC scores about the same); what a frozen fluid fails is the momentum.
+TUBE_EARLY = {"sod": (0.0872, 0.0499, 0.0777, 1.2e-7, 0.047),
+              "strong_shock": (0.00418, 1.20, 2.57, 2.3e-7, 4.7e-4)}
 
 
 @pytest.mark.parametrize("scene", [sod, strong_shock])
 def test_tube_compare_early(scene, tmp_path):
-    """A few steps in: the states are still nearly the initial ones, so the L1 errors are those
-    of SPH's smoothing of the two interfaces, and the exact shock has barely moved. (The
-    measured shock position needs a resolved post-shock plateau, which a few steps at this
-    resolution do not have; it is checked by the slow test.)"""
-    time_end = 4 * scene.DT_MAX
-    out = short_run(scene, tmp_path, time_end, SMALL[scene.NAME])
+    """Eight steps in (t = 8 dt_max): L1 of rho, v_x and P against the exact Riemann solution at
+    that time, energy conservation, and the momentum the pressure jump has given the gas. The
+    standard half-tube 1 <= x < 2 lies between two mirror planes where the undisturbed states
+    push with P_L and P_R, so its momentum is exactly (P_L - P_R) t A (A the cross-section)
+    until a wave reaches either plane; a frozen fluid has none. (The shock position needs a
+    resolved post-shock plateau: it is checked by the slow test.)"""
+    time_end = 8 * scene.DT_MAX
+    out, sim = short_run(scene, tmp_path, time_end, SMALL[scene.NAME])
     result = scene.compare(out)
     assert result["snapshot_time"] == pytest.approx(time_end)
-    for key in ("L1_rho", "L1_v_x", "L1_P", "shock_position_exact", "energy_error_max"):
-        assert np.isfinite(result[key]), key
-    rho_l, rho_r = scene.LEFT[0], scene.RIGHT[0]
-    p_l, p_r = scene.LEFT[2], scene.RIGHT[2]
-    assert result["L1_rho"] < 0.1 * max(rho_l, rho_r)
-    assert result["L1_P"] < 0.1 * max(p_l, p_r)
-    assert 1.5 < result["shock_position_exact"] < 1.5 + 0.1
-    assert result["energy_error_max"] < 1e-3
+    p = sim.particles
+    half = p.Coordinates[:, 0] >= 1.0
+    momentum = np.sum(p.Masses[half] * p.Velocities[half, 0])
+    exact = (scene.LEFT[2] - scene.RIGHT[2]) * time_end * sim.box_size[1] * sim.box_size[2]
+    momentum_error = momentum / exact - 1.0
+    print(f"{scene.NAME}: L1 rho {result['L1_rho']:.4g}, v_x {result['L1_v_x']:.4g}, P "
+          f"{result['L1_P']:.4g}; |dE/E| {result['energy_error_max']:.2e}; half-tube momentum "
+          f"{momentum:.6g} of {exact:.6g} ({momentum_error:+.2e})")
+    # bounds: twice the measured L1s of TUBE_EARLY, three times its energy and momentum errors
+    l1_rho, l1_v, l1_p, energy, momentum_measured = TUBE_EARLY[scene.NAME]
+    assert result["L1_rho"] < 2.0 * l1_rho
+    assert result["L1_v_x"] < 2.0 * l1_v
+    assert result["L1_P"] < 2.0 * l1_p
+    assert result["energy_error_max"] < 3.0 * energy
+    assert abs(momentum_error) < 3.0 * momentum_measured
 
 
 def test_sedov_compare_early(tmp_path):
-    time_end = 8 * sedov.DT_MAX
-    out = short_run(sedov, tmp_path, time_end, SMALL["sedov"])
+    """t = 16 dt_max = 0.04 at n = 12 (the blast has run 1.7 initial smoothing lengths): the
+    shock radius (peak of the binned density) and the density L1 against Sedov-Taylor. Measured:
+    shock radius -8.2 % (a frozen IC: +44 %, its peak is lattice noise at the edge), L1 rho
+    0.266 (frozen 0.593), peak density 1.24 (frozen 1.004; 4 in the exact thin shell), |dE/E|
+    3.8e-4."""
+    time_end = 16 * sedov.DT_MAX
+    out, _ = short_run(sedov, tmp_path, time_end, SMALL["sedov"])
     result = sedov.compare(out)
+    print({key: value for key, value in result.items() if not isinstance(value, str)})
     assert result["snapshot_time"] == pytest.approx(time_end)
-    assert result["shock_radius_exact"] > 0 and np.isfinite(result["shock_radius"])
-    assert np.isfinite(result["L1_rho"]) and result["peak_density_exact"] == pytest.approx(4.0)
-    assert result["energy_error_max"] < 1e-2
+    assert abs(result["shock_radius_error"]) < 0.25  # measured -0.082 (frozen +0.44)
+    assert result["L1_rho"] < 0.4  # measured 0.266 (frozen 0.593)
+    assert result["peak_density"] > 1.08  # compressed: 3x below the measured excess of 0.24
+    assert result["energy_error_max"] < 1e-3  # measured 3.8e-4
 
 
 def test_noh_compare_early(tmp_path):
-    time_end = 4 * noh.DT_MAX
-    out = short_run(noh, tmp_path, time_end, SMALL["noh"])
+    """t = 40 dt_max = 0.1 at n = 12: far from the (still unresolved) shock the cold inflow is
+    compressed geometrically, rho = rho0 (1 + v0 t / r)^2 (the exact solution's inflow); the
+    binned SPH density follows it in 0.2 <= r < 0.5 (inside 1 - v0 t - h0 of the centre, so the
+    box faces play no part) to within 2.3 % (measured: +2.3, +1.8, +0.9 % in the three bins),
+    where a frozen IC is 26-47 % low. No post-shock plateau yet (the shell lies inside 3 h)."""
+    time_end = 40 * noh.DT_MAX
+    out, sim = short_run(noh, tmp_path, time_end, SMALL["noh"])
     result = noh.compare(out)
-    assert result["post_shock_density_exact"] == pytest.approx(64.0)
-    assert result["shock_radius_exact"] == pytest.approx(time_end / 3.0)
-    assert result["shell_particles"] == 0  # no plateau yet at this resolution and time
-    assert result["energy_error_max"] < 1e-3
+    assert result["snapshot_time"] == pytest.approx(time_end)
+    assert result["shell_particles"] == 0
+    p = sim.particles
+    radius = np.linalg.norm(p.Coordinates - noh.centre(), axis=1)
+    exact = noh_solution(radius, sim.time, noh.GAMMA, noh.DENSITY, noh.SPEED)[0]
+    ratios = []
+    for inner in (0.2, 0.3, 0.4):
+        shell = (radius >= inner) & (radius < inner + 0.1)
+        ratios.append(p.Density[shell].mean() / exact[shell].mean())
+    ratios = np.array(ratios)
+    print(f"noh inflow density / exact in 0.2-0.5: {np.round(ratios, 4)}; |dE/E| "
+          f"{result['energy_error_max']:.2e}")
+    assert np.all(np.abs(ratios - 1.0) < 0.07)  # measured 0.023 at worst
+    assert result["energy_error_max"] < 2.5e-6  # measured 8.7e-7
 
 
 # --- full runs (slow) ---
 # The thresholds are the brief's targets and the smearing estimates of
-# galsph.scenes.sod.smearing_l1_bounds (reasons in the scene docstrings). Measured on the 2-core
-# machine: sod (C4, 64) L1 rho 0.0114 of 0.0157, v 0.032 of 0.043, P 0.012 of 2 x 0.010, shock
-# +0.3 %; at 32: 0.020, 0.066, 0.022 (ratios 1.77, 2.07, 1.77); strong_shock (C4, 64) L1 rho
-# 0.125 of 0.245, shock +1.2 %; sedov (48) peak -4.3 %, |dE/E| 1.3e-3; noh (48, Cullen-Dehnen)
-# plateau 68.9 (+7.7 %), |dE/E| 1.3e-4.
+# galsph.scenes.sod.smearing_l1_bounds (reasons in the scene docstrings), each within ~3x of the
+# value measured on the 2-core machine (docs/validation.md): sod (C4, 64) L1 rho 0.0114 of
+# 0.0157, v 0.032 of 0.043, P 0.012 of 2 x 0.010, shock +0.3 %, |dE/E| 5.4e-5; at 32: 0.020,
+# 0.066, 0.022 (ratios 1.77, 2.07, 1.77), shock -1.2 %, |dE/E| 1.1e-5; strong_shock (C4, 64)
+# L1 rho 0.125 of 0.245, shock +1.2 %, |dE/E| 5.7e-5; sedov (48) peak -4.3 %, front +3.7 %,
+# |dE/E| 1.3e-3; noh (48, Cullen-Dehnen) plateau 68.9 (+7.7 %), shock 0.192 (-4 %), |dE/E|
+# 1.3e-4.
 
 @pytest.mark.slow
 def test_sod_full_run_against_the_riemann_solution_and_its_convergence(tmp_path):
@@ -319,8 +368,8 @@ def test_sod_full_run_against_the_riemann_solution_and_its_convergence(tmp_path)
         assert result["L1_rho"] < result["L1_rho_smearing"]
         assert result["L1_v_x"] < result["L1_v_x_smearing"]
         assert result["L1_P"] < 2.0 * result["L1_P_smearing"]
-        assert abs(result["shock_position_relative_error"]) < 0.03
-        assert result["energy_error_max"] < 1e-3
+        assert abs(result["shock_position_relative_error"]) < 0.03  # measured 0.003, -0.012
+        assert result["energy_error_max"] < 1.5e-4  # measured 5.4e-5 (64), 1.1e-5 (32)
     for key in ("L1_rho", "L1_v_x", "L1_P"):
         assert coarse[key] / fine[key] > 1.5, key
 
@@ -330,26 +379,26 @@ def test_strong_shock_full_run_against_the_riemann_solution(tmp_path):
     result = full_run(strong_shock, tmp_path)
     assert result["run_time_end"] == pytest.approx(strong_shock.TIME_END)
     assert np.isfinite([result["L1_rho"], result["L1_v_x"], result["L1_P"]]).all()
-    assert result["L1_rho"] < result["L1_rho_smearing"]
-    assert abs(result["shock_position_relative_error"]) < 0.03
-    assert result["energy_error_max"] < 1e-3
+    assert result["L1_rho"] < result["L1_rho_smearing"]  # measured 0.125 of 0.245
+    assert abs(result["shock_position_relative_error"]) < 0.03  # measured +0.012
+    assert result["energy_error_max"] < 1.5e-4  # measured 5.7e-5
 
 
 @pytest.mark.slow
 def test_sedov_full_run_against_the_sedov_taylor_solution(tmp_path):
     result = full_run(sedov, tmp_path)
-    assert abs(result["shock_radius_error"]) < 0.05
-    assert abs(result["front_radius_error"]) < 0.05
-    assert result["energy_error_max"] < 1e-2
+    assert abs(result["shock_radius_error"]) < 0.05  # measured -0.043
+    assert abs(result["front_radius_error"]) < 0.05  # measured +0.037
+    assert result["energy_error_max"] < 4e-3  # measured 1.3e-3
 
 
 @pytest.mark.slow
 def test_noh_full_run_post_shock_plateau(tmp_path):
     result = full_run(noh, tmp_path, overrides=["SPH:viscosity_switch:cullen_dehnen"])
     assert result["shell_particles"] > 0
-    assert abs(result["post_shock_density_error"]) < 0.10
-    assert abs(result["shock_radius"] / result["shock_radius_exact"] - 1.0) < 0.10
-    assert result["energy_error_max"] < 1e-3
+    assert abs(result["post_shock_density_error"]) < 0.10  # measured +0.077
+    assert abs(result["shock_radius"] / result["shock_radius_exact"] - 1.0) < 0.10  # -0.04
+    assert result["energy_error_max"] < 3.5e-4  # measured 1.3e-4
 
 
 def full_run(scene, tmp_path, resolution=None, overrides=()):
