@@ -1,4 +1,5 @@
-"""Time-step limiter: neighbour bins by brute force, and the limiter rule during a run."""
+"""Time-step limiter: neighbour bins by brute force, the limiter rule during a run, and what it
+does for energy conservation in a point blast."""
 
 import numpy as np
 
@@ -94,3 +95,39 @@ def test_restricted_targets_and_candidates_match_brute_force():
     want[targets] = np.minimum(bins[targets],
                                np.where(neighbour, masked[None, :], 10 ** 6).min(1)[targets])
     assert np.array_equal(got, want)
+
+
+def sedov_energy_error(tmp_path, limiter):
+    """|dE/E| at t_end of the Sedov scene's blast at 12^3 to t = 0.04, with dt_max = t_end so that
+    the cold ambient gas (Courant step ~0.2) sleeps through the run unless the limiter wakes it
+    (dt_max is rounded down to a power-of-two fraction of the statistics interval, so that is
+    t_end too)."""
+    from galsph.io.snapshot import write_snapshot
+    from galsph.scenes import sedov
+
+    made = sedov.make_ic(resolution=12)
+    path = tmp_path / "sedov.hdf5"
+    write_snapshot(path, made.particles, time=0.0, units=made.units, parameters=made.parameters,
+                   physics=sedov.PHYSICS, box_size=made.box_size)
+    time_end = 16 * sedov.DT_MAX
+    sim = Simulation.from_ic(path, output_dir=tmp_path / f"limiter_{limiter}", verbose=False,
+                             overrides=[f"TimeIntegration:time_end:{time_end!r}",
+                                        f"TimeIntegration:dt_max:{time_end!r}",
+                                        f"Statistics:delta_time:{time_end!r}",
+                                        f"Snapshots:delta_time:{time_end!r}",
+                                        f"TimeIntegration:limiter:{limiter}"])
+    sim.run()
+    return sedov.compare(tmp_path / f"limiter_{limiter}")["energy_error_max"]
+
+
+def test_limiter_conserves_energy_in_a_point_blast_where_its_absence_does_not(tmp_path):
+    """The same small Sedov blast with the limiter on and off: without it the shell runs into
+    particles asleep in long steps (Saitoh & Makino 2009), which then take their first kick
+    from a pressure they have not seen, and energy is not conserved."""
+    with_limiter = sedov_energy_error(tmp_path, 1)
+    without = sedov_energy_error(tmp_path, 0)
+    print(f"Sedov 12^3 to t = 0.04, dt_max 0.04: |dE/E| limiter on {with_limiter:.2e}, "
+          f"off {without:.2e}")
+    assert with_limiter < 1.6e-3  # measured 5.4e-4
+    assert without > 1.6e-2  # measured 4.7e-2
+    assert without > 10.0 * with_limiter  # measured 87 times worse
