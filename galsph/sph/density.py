@@ -48,14 +48,12 @@ from __future__ import annotations
 
 from typing import NamedTuple
 
-import numba
 import numpy as np
 from numba import njit, prange
 
 from galsph.sph.kernels import FASTMATH, kernel_dw_dr, kernel_w_dw
-from galsph.sph.neighbours import (SPH_GROUP_SIZE, gather_candidates, minimum_image,
-                                   node_reach, prepare_targets, tree_order_field,
-                                   validate_common)
+from galsph.sph.neighbours import (SPH_GROUP_SIZE, gather_group, group_box, minimum_image,
+                                   prepare_walk, tree_order_field, validate_common)
 
 #: Most kernel-sum evaluations per particle before it is reported unconverged.
 MAX_ITERATIONS = 100
@@ -188,11 +186,10 @@ def _density_groups(positions, velocities, masses, particle_reach, reach, box_mi
     half = 0.5 * box_size
     norm = 3.0 / (4.0 * np.pi) * n_ngb
     for chunk in prange(n_chunks):
-        capacity = 1024
-        index = np.empty(capacity, dtype=np.int64)
-        cand = np.empty((7, capacity))
-        r_list = np.empty(capacity)
-        m_list = np.empty(capacity)
+        index = np.empty(1024, dtype=np.int64)
+        cand = np.empty((7, index.shape[0]))
+        r_list = np.empty(index.shape[0])
+        m_list = np.empty(index.shape[0])
         t_pos = np.empty(max_group, dtype=np.int64)
         t_h = np.empty(max_group)
         t_lo = np.empty(max_group)
@@ -202,12 +199,11 @@ def _density_groups(positions, velocities, masses, particle_reach, reach, box_mi
         lo = np.empty(3)
         hi = np.empty(3)
         for g in range(chunk * n_groups // n_chunks, (chunk + 1) * n_groups // n_chunks):
+            start = group_first[g]
+            stop = start + group_count[g]
+            radius = group_box(positions, h_guess, slot, start, stop, lo, hi)
             n_t = 0
-            radius = 0.0
-            for d in range(3):
-                lo[d] = np.inf
-                hi[d] = -np.inf
-            for k in range(group_first[g], group_first[g] + group_count[g]):
+            for k in range(start, stop):
                 if slot[k] < 0:
                     continue
                 t_pos[n_t] = k
@@ -216,22 +212,15 @@ def _density_groups(positions, velocities, masses, particle_reach, reach, box_mi
                 t_hi[n_t] = np.inf
                 t_status[n_t] = 1
                 t_iter[n_t] = 0
-                radius = max(radius, h_guess[k])
-                for d in range(3):
-                    lo[d] = min(lo[d], positions[k, d])
-                    hi[d] = max(hi[d], positions[k, d])
                 n_t += 1
             while True:
-                n_c = gather_candidates(box_min, box_max, next_node, is_leaf, first, count,
-                                        reach, positions, particle_reach, lo, hi, radius,
-                                        box_size, index)
-                if n_c < 0:
-                    capacity *= 2
-                    index = np.empty(capacity, dtype=np.int64)
-                    cand = np.empty((7, capacity))
-                    r_list = np.empty(capacity)
-                    m_list = np.empty(capacity)
-                    continue
+                n_c, index = gather_group(box_min, box_max, next_node, is_leaf, first, count,
+                                          reach, positions, particle_reach, lo, hi, radius,
+                                          box_size, index)
+                if cand.shape[1] < index.shape[0]:
+                    cand = np.empty((7, index.shape[0]))
+                    r_list = np.empty(index.shape[0])
+                    m_list = np.empty(index.shape[0])
                 for c in range(n_c):
                     k = index[c]
                     for d in range(3):
@@ -374,8 +363,8 @@ def compute_density(tree, positions, velocities, masses, smoothing_length, activ
     -------
     DensityResult
     """
-    active, box, velocities = validate_common(tree, positions, velocities, masses, active,
-                                              n_gas, kernel_id, box_size)
+    active, box, tree_velocities, tree_masses = validate_common(
+        tree, positions, velocities, masses, active, n_gas, kernel_id, box_size)
     n_gas = int(n_gas)
     h_guess = np.ascontiguousarray(smoothing_length, dtype=np.float64)
     if h_guess.shape != (n_gas,):
@@ -397,18 +386,14 @@ def compute_density(tree, positions, velocities, masses, smoothing_length, activ
                            np.zeros(m, dtype=np.int64), np.zeros(m, dtype=np.bool_))
     if m == 0:
         return result
-    tree_masses = np.ascontiguousarray(np.asarray(masses, dtype=np.float64)[order])
-    tree_velocities = np.ascontiguousarray(velocities[order])
     particle_reach = tree_order_field(order, n_gas, np.zeros(n_gas), -1.0)
-    reach = node_reach(tree.first, tree.count, tree.is_leaf, tree.parent, particle_reach)
     h_tree = tree_order_field(order, n_gas, np.clip(h_guess, h_min, h_max), 0.0)
-    slot, group_first, group_count = prepare_targets(tree, active, n_gas, group_size)
-    n_chunks = max(1, min(group_first.shape[0], 64 * numba.get_num_threads()))
-    _density_groups(tree.positions, tree_velocities, tree_masses, particle_reach, reach,
+    walk = prepare_walk(tree, active, particle_reach, group_size)
+    _density_groups(tree.positions, tree_velocities, tree_masses, particle_reach, walk.reach,
                     tree.box_min, tree.box_max, tree.next_node, tree.is_leaf, tree.first,
-                    tree.count, h_tree, slot, group_first, group_count, int(kernel_id),
-                    neighbours, h_tolerance, h_min, h_max, box, n_chunks,
-                    int(group_count.max()), *result)
+                    tree.count, h_tree, walk.slot, walk.group_first, walk.group_count,
+                    int(kernel_id), neighbours, h_tolerance, h_min, h_max, box, walk.n_chunks,
+                    int(walk.group_count.max()), *result)
     # Minimum image counts each neighbour once: only valid for h < L/2 on every axis.
     result.converged[result.smoothing_length >= 0.5 * box.min()] = False
     return result

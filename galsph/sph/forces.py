@@ -45,14 +45,12 @@ from __future__ import annotations
 
 from typing import NamedTuple
 
-import numba
 import numpy as np
 from numba import njit, prange
 
 from galsph.sph.kernels import FASTMATH, kernel_dw_dr
-from galsph.sph.neighbours import (SPH_GROUP_SIZE, gather_candidates, minimum_image,
-                                   node_reach, prepare_targets, tree_order_field,
-                                   validate_common)
+from galsph.sph.neighbours import (SPH_GROUP_SIZE, gather_group, group_box, minimum_image,
+                                   prepare_walk, tree_order_field, validate_common)
 
 #: Rows of the per-group candidate record (structure of arrays).
 _X, _Y, _Z, _VX, _VY, _VZ, _M, _H, _PTERM, _RHO, _C, _BALSARA = range(12)
@@ -168,33 +166,20 @@ def _force_groups(positions, velocities, masses, h_tree, pterm_tree, rho_tree, c
     half = 0.5 * box_size
     pair_counts = np.zeros(n_chunks, dtype=np.int64)
     for chunk in prange(n_chunks):
-        capacity = 2048
-        index = np.empty(capacity, dtype=np.int64)
-        cand = np.empty((_ROWS, capacity))
+        index = np.empty(2048, dtype=np.int64)
+        cand = np.empty((_ROWS, index.shape[0]))
         lo = np.empty(3)
         hi = np.empty(3)
         n_pairs_chunk = 0
         for g in range(chunk * n_groups // n_chunks, (chunk + 1) * n_groups // n_chunks):
-            radius = 0.0
-            for d in range(3):
-                lo[d] = np.inf
-                hi[d] = -np.inf
-            for k in range(group_first[g], group_first[g] + group_count[g]):
-                if slot[k] < 0:
-                    continue
-                radius = max(radius, h_tree[k])
-                for d in range(3):
-                    lo[d] = min(lo[d], positions[k, d])
-                    hi[d] = max(hi[d], positions[k, d])
-            while True:
-                n_c = gather_candidates(box_min, box_max, next_node, is_leaf, first, count,
-                                        reach, positions, particle_reach, lo, hi, radius,
-                                        box_size, index)
-                if n_c >= 0:
-                    break
-                capacity *= 2
-                index = np.empty(capacity, dtype=np.int64)
-                cand = np.empty((_ROWS, capacity))
+            start = group_first[g]
+            stop = start + group_count[g]
+            radius = group_box(positions, h_tree, slot, start, stop, lo, hi)
+            n_c, index = gather_group(box_min, box_max, next_node, is_leaf, first, count,
+                                      reach, positions, particle_reach, lo, hi, radius,
+                                      box_size, index)
+            if cand.shape[1] < index.shape[0]:
+                cand = np.empty((_ROWS, index.shape[0]))
             for c in range(n_c):
                 k = index[c]
                 for d in range(3):
@@ -206,7 +191,7 @@ def _force_groups(positions, velocities, masses, h_tree, pterm_tree, rho_tree, c
                 cand[_RHO, c] = rho_tree[k]
                 cand[_C, c] = c_tree[k]
                 cand[_BALSARA, c] = balsara_tree[k]
-            for k in range(group_first[g], group_first[g] + group_count[g]):
+            for k in range(start, stop):
                 s = slot[k]
                 if s < 0:
                     continue
@@ -259,8 +244,8 @@ def compute_hydro_forces(tree, positions, velocities, masses, smoothing_length, 
     -------
     HydroResult
     """
-    active, box, velocities = validate_common(tree, positions, velocities, masses, active,
-                                              n_gas, kernel_id, box_size)
+    active, box, tree_velocities, tree_masses = validate_common(
+        tree, positions, velocities, masses, active, n_gas, kernel_id, box_size)
     n_gas = int(n_gas)
     fields = {}
     for name, values in (("smoothing_length", smoothing_length), ("density", density),
@@ -286,17 +271,15 @@ def compute_hydro_forces(tree, positions, velocities, masses, smoothing_length, 
     h = fields["smoothing_length"]
     pterm = fields["grad_h"] * fields["pressure"] / fields["density"] ** 2
     h_tree = tree_order_field(order, n_gas, h, -1.0)
-    reach = node_reach(tree.first, tree.count, tree.is_leaf, tree.parent, h_tree)
-    slot, group_first, group_count = prepare_targets(tree, active, n_gas, group_size)
-    n_chunks = max(1, min(group_first.shape[0], 64 * numba.get_num_threads()))
+    walk = prepare_walk(tree, active, h_tree, group_size)
     pair_count = _force_groups(
-        tree.positions, np.ascontiguousarray(velocities[order]),
-        np.ascontiguousarray(np.asarray(masses, dtype=np.float64)[order]), h_tree,
+        tree.positions, tree_velocities, tree_masses, h_tree,
         tree_order_field(order, n_gas, pterm, 0.0),
         tree_order_field(order, n_gas, fields["density"], 1.0),
         tree_order_field(order, n_gas, fields["sound_speed"], 0.0),
         tree_order_field(order, n_gas, fields["balsara"], 0.0),
-        h_tree, reach, tree.box_min, tree.box_max, tree.next_node, tree.is_leaf, tree.first,
-        tree.count, slot, group_first, group_count, int(kernel_id), float(viscosity_alpha),
-        float(gamma), box, n_chunks, acceleration, entropy_rate, max_signal_velocity)
+        h_tree, walk.reach, tree.box_min, tree.box_max, tree.next_node, tree.is_leaf,
+        tree.first, tree.count, walk.slot, walk.group_first, walk.group_count, int(kernel_id),
+        float(viscosity_alpha), float(gamma), box, walk.n_chunks, acceleration, entropy_rate,
+        max_signal_velocity)
     return HydroResult(acceleration, entropy_rate, max_signal_velocity, int(pair_count))

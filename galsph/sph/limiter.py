@@ -26,41 +26,28 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
-from galsph.sph.neighbours import (SPH_GROUP_SIZE, gather_candidates, minimum_image,
-                                   node_reach, prepare_targets, tree_order_field)
+from galsph.sph.neighbours import (SPH_GROUP_SIZE, gather_group, group_box, minimum_image,
+                                   prepare_walk, tree_order_field)
 
 
 @njit(cache=True, parallel=True)
-def _min_bins(positions, h_tree, target_tree, candidate_reach, bin_tree, box_min, box_max,
+def _min_bins(positions, h_tree, slot, candidate_reach, bin_tree, box_min, box_max,
               next_node, is_leaf, first, count, reach, group_first, group_count, box_size,
               out_tree):
     half = 0.5 * box_size
     for g in prange(group_first.shape[0]):
         lo_k = group_first[g]
         hi_k = lo_k + group_count[g]
-        lo = np.full(3, np.inf)
-        hi = np.full(3, -np.inf)
-        radius = 0.0
-        for k in range(lo_k, hi_k):
-            if not target_tree[k]:
-                continue
-            radius = max(radius, h_tree[k])
-            for d in range(3):
-                lo[d] = min(lo[d], positions[k, d])
-                hi[d] = max(hi[d], positions[k, d])
+        lo = np.empty(3)
+        hi = np.empty(3)
+        radius = group_box(positions, h_tree, slot, lo_k, hi_k, lo, hi)
         if radius == 0.0:
             continue
-        candidates = np.empty(256, dtype=np.int64)
-        n_c = gather_candidates(box_min, box_max, next_node, is_leaf, first, count, reach,
-                                positions, candidate_reach, lo, hi, radius, box_size,
-                                candidates)
-        while n_c < 0:
-            candidates = np.empty(2 * candidates.shape[0], dtype=np.int64)
-            n_c = gather_candidates(box_min, box_max, next_node, is_leaf, first, count, reach,
-                                    positions, candidate_reach, lo, hi, radius, box_size,
-                                    candidates)
+        n_c, candidates = gather_group(box_min, box_max, next_node, is_leaf, first, count,
+                                       reach, positions, candidate_reach, lo, hi, radius,
+                                       box_size, np.empty(256, dtype=np.int64))
         for k in range(lo_k, hi_k):
-            if not target_tree[k]:
+            if slot[k] < 0:
                 continue
             h_k = h_tree[k]
             smallest = bin_tree[k]
@@ -109,19 +96,15 @@ def min_neighbour_bin(tree, smoothing_length, time_bin, n_gas, box_size=None, ta
         np.broadcast_to(np.asarray(box_size, np.float64), (3,)).copy()
     smoothing_length = np.asarray(smoothing_length, np.float64)
     h_tree = tree_order_field(tree.order, n_gas, smoothing_length, -1.0)
-    is_target = np.zeros(n_gas)
-    is_target[targets] = 1.0
-    target_tree = tree_order_field(tree.order, n_gas, is_target, 0.0) > 0
     reach_values = smoothing_length if candidates is None else \
         np.where(candidates, smoothing_length, -1.0)
     candidate_reach = tree_order_field(tree.order, n_gas, reach_values, -1.0)
     bin_tree = tree_order_field(tree.order, n_gas, time_bin.astype(np.float64), 0.0)
-    reach = node_reach(tree.first, tree.count, tree.is_leaf, tree.parent, candidate_reach)
-    _, group_first, group_count = prepare_targets(tree, targets, n_gas, group_size)
+    walk = prepare_walk(tree, targets, candidate_reach, group_size)
     out_tree = bin_tree.copy()
-    _min_bins(tree.positions, h_tree, target_tree, candidate_reach, bin_tree, tree.box_min,
-              tree.box_max, tree.next_node, tree.is_leaf, tree.first, tree.count, reach,
-              group_first, group_count, box, out_tree)
+    _min_bins(tree.positions, h_tree, walk.slot, candidate_reach, bin_tree, tree.box_min,
+              tree.box_max, tree.next_node, tree.is_leaf, tree.first, tree.count, walk.reach,
+              walk.group_first, walk.group_count, box, out_tree)
     result = time_bin[:n_gas].copy()
     gas = tree.order < n_gas
     result[tree.order[gas]] = out_tree[gas].astype(np.int64)

@@ -37,6 +37,9 @@ None (``group_size`` is passed by the caller; default :data:`SPH_GROUP_SIZE`).
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
+import numba
 import numpy as np
 from numba import njit, prange
 
@@ -178,6 +181,41 @@ def gather_candidates(box_min, box_max, next_node, is_leaf, first, count, reach,
     return n
 
 
+@njit(cache=True)
+def group_box(positions, h, slot, start, stop, lo, hi):
+    """Bounding box ``[lo, hi]`` (written) and largest ``h`` (returned) of a group's targets.
+
+    The targets are the tree positions ``start .. stop - 1`` with ``slot >= 0``; a group
+    without one gets the empty box (inf, -inf) and radius 0."""
+    radius = 0.0
+    for d in range(3):
+        lo[d] = np.inf
+        hi[d] = -np.inf
+    for k in range(start, stop):
+        if slot[k] < 0:
+            continue
+        radius = max(radius, h[k])
+        for d in range(3):
+            lo[d] = min(lo[d], positions[k, d])
+            hi[d] = max(hi[d], positions[k, d])
+    return radius
+
+
+@njit(cache=True)
+def gather_group(box_min, box_max, next_node, is_leaf, first, count, reach, positions,
+                 particle_reach, lo, hi, radius, box_size, index):
+    """:func:`gather_candidates` into ``index``, doubled until the candidates fit.
+
+    Returns ``(n, index)``: the number of candidates and the (possibly new) array holding
+    them; the caller sizes its per-candidate buffers to ``index.shape[0]``."""
+    while True:
+        n = gather_candidates(box_min, box_max, next_node, is_leaf, first, count, reach,
+                              positions, particle_reach, lo, hi, radius, box_size, index)
+        if n >= 0:
+            return n, index
+        index = np.empty(2 * index.shape[0], dtype=np.int64)
+
+
 @njit(cache=True, parallel=True)
 def active_slots(order, active):
     """Tree-order array: output slot of each active particle, -1 elsewhere."""
@@ -191,23 +229,47 @@ def active_slots(order, active):
     return slot
 
 
-def prepare_targets(tree, active, n_gas, group_size):
-    """Common driver work: tree-order slots of ``active`` and the target groups.
+class Walk(NamedTuple):
+    """What a grouped walk over the targets needs (:func:`prepare_walk`), in tree order.
 
-    Returns ``(slot, group_first, group_count)``."""
-    slot = active_slots(tree.order, active)
+    Attributes
+    ----------
+    reach : (n_nodes,) float64
+        Largest particle reach inside each node (:func:`node_reach`).
+    slot : (N,) int64
+        Output slot of each target, -1 elsewhere (:func:`active_slots`).
+    group_first, group_count : (n_groups,) int64
+        Tree-order ranges of the target groups (:func:`select_groups`).
+    n_chunks : int
+        Chunks of groups for ``prange`` (many per thread, so uneven groups balance).
+    """
+
+    reach: np.ndarray
+    slot: np.ndarray
+    group_first: np.ndarray
+    group_count: np.ndarray
+    n_chunks: int
+
+
+def prepare_walk(tree, targets, particle_reach, group_size) -> Walk:
+    """Common driver work of the density, force and limiter passes: node reach, tree-order
+    slots of the ``targets`` (original particle indices) and the target groups."""
+    reach = node_reach(tree.first, tree.count, tree.is_leaf, tree.parent, particle_reach)
+    slot = active_slots(tree.order, targets)
     prefix = np.zeros(slot.shape[0] + 1, dtype=np.int64)
     np.cumsum(slot >= 0, out=prefix[1:])
     group_first, group_count = select_groups(tree.first, tree.count, tree.is_leaf,
                                              tree.next_node, prefix, int(group_size))
-    return slot, group_first, group_count
+    n_chunks = max(1, min(group_first.shape[0], 64 * numba.get_num_threads()))
+    return Walk(reach, slot, group_first, group_count, n_chunks)
 
 
 def validate_common(tree, positions, velocities, masses, active, n_gas, kernel_id, box_size):
-    """Shared input checks of the density and force drivers.
+    """Shared input checks of the density and force drivers, and their dtype coercion.
 
-    Returns ``(active, box_size, velocities)``: int64 active indices, a float (3,) box (inf if
-    open) and the velocities as a contiguous float64 (N, 3) array."""
+    Returns ``(active, box_size, velocities, masses)``: int64 active indices, a float (3,)
+    box (inf if open), and the velocities and masses of all particles in tree order
+    (contiguous float64)."""
     from galsph.sph.kernels import KERNELS
 
     n = tree.order.shape[0]
@@ -244,4 +306,6 @@ def validate_common(tree, positions, velocities, masses, active, n_gas, kernel_i
     velocities = np.ascontiguousarray(velocities, dtype=np.float64)
     if velocities.shape != (n, 3):
         raise ValueError(f"velocities must have shape ({n}, 3), got {velocities.shape}")
-    return active, box, velocities
+    masses = np.asarray(masses, dtype=np.float64)
+    return (active, box, np.ascontiguousarray(velocities[tree.order]),
+            np.ascontiguousarray(masses[tree.order]))
