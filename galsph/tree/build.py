@@ -252,6 +252,45 @@ def _link_nodes(parent):
     return next_node
 
 
+@njit(cache=True, inline="always")
+def _start_node(node, j, low, high, mass, com, max_softening, box_min, box_max):
+    """Zero ``node``'s sums; its box starts as that of its first member ``j``."""
+    mass[node] = 0.0
+    max_softening[node] = 0.0
+    for d in range(3):
+        com[node, d] = 0.0
+        box_min[node, d] = low[j, d]
+        box_max[node, d] = high[j, d]
+
+
+@njit(cache=True, inline="always")
+def _add_member(node, j, masses, centres, softening, low, high, mass, com, max_softening,
+                box_min, box_max):
+    """Add member ``j`` to ``node``: its mass, its mass times its centre (``com`` holds the
+    weighted sum until :func:`_finish_node`), its softening to the largest, its box
+    ``[low[j], high[j]]`` to the node's box.
+
+    A leaf's members are its particles (centre and box: the position), an internal node's its
+    children (their centre of mass and box), so both sweeps sum in one way."""
+    m = masses[j]
+    mass[node] += m
+    for d in range(3):
+        com[node, d] += m * centres[j, d]
+    max_softening[node] = max(max_softening[node], softening[j])
+    for d in range(3):
+        box_min[node, d] = min(box_min[node, d], low[j, d])
+        box_max[node, d] = max(box_max[node, d], high[j, d])
+
+
+@njit(cache=True, inline="always")
+def _finish_node(node, mass, com, quadrupole):
+    """Divide the weighted sum by the mass (centre of mass) and zero the quadrupole."""
+    for d in range(3):
+        com[node, d] /= mass[node]
+    for c in range(6):
+        quadrupole[node, c] = 0.0
+
+
 @njit(cache=True, parallel=True)
 def _leaf_moments(is_leaf, first, count, positions, masses, softening, mass, com, quadrupole,
                   max_softening, box_min, box_max):
@@ -261,38 +300,16 @@ def _leaf_moments(is_leaf, first, count, positions, masses, softening, mass, com
             continue
         lo = first[node]
         hi = lo + count[node]
-        m_total = 0.0
-        cx = 0.0
-        cy = 0.0
-        cz = 0.0
-        eps_max = 0.0
-        for d in range(3):
-            box_min[node, d] = positions[lo, d]
-            box_max[node, d] = positions[lo, d]
+        _start_node(node, lo, positions, positions, mass, com, max_softening, box_min,
+                    box_max)
         for k in range(lo, hi):
-            m = masses[k]
-            m_total += m
-            cx += m * positions[k, 0]
-            cy += m * positions[k, 1]
-            cz += m * positions[k, 2]
-            eps_max = max(eps_max, softening[k])
-            for d in range(3):
-                box_min[node, d] = min(box_min[node, d], positions[k, d])
-                box_max[node, d] = max(box_max[node, d], positions[k, d])
-        cx /= m_total
-        cy /= m_total
-        cz /= m_total
-        q = np.zeros(6)
+            _add_member(node, k, masses, positions, softening, positions, positions, mass,
+                        com, max_softening, box_min, box_max)
+        _finish_node(node, mass, com, quadrupole)
+        q = quadrupole[node]
         for k in range(lo, hi):
-            _add_point_quadrupole(q, masses[k], positions[k, 0] - cx, positions[k, 1] - cy,
-                                  positions[k, 2] - cz)
-        mass[node] = m_total
-        com[node, 0] = cx
-        com[node, 1] = cy
-        com[node, 2] = cz
-        for c in range(6):
-            quadrupole[node, c] = q[c]
-        max_softening[node] = eps_max
+            _add_point_quadrupole(q, masses[k], positions[k, 0] - com[node, 0],
+                                  positions[k, 1] - com[node, 1], positions[k, 2] - com[node, 2])
 
 
 @njit(cache=True)
@@ -316,56 +333,32 @@ def _internal_moments(is_leaf, next_node, mass, com, quadrupole, max_softening, 
                       box_max):
     """Moments of internal nodes from their children, bottom-up (reverse pre-order)."""
     n_nodes = is_leaf.shape[0]
-    q = np.empty(6)
     for node in range(n_nodes - 1, -1, -1):
         if is_leaf[node]:
             continue
         end = next_node[node]
         if end < 0:
             end = n_nodes
-        m_total = 0.0
-        cx = 0.0
-        cy = 0.0
-        cz = 0.0
-        eps_max = 0.0
+        _start_node(node, node + 1, box_min, box_max, mass, com, max_softening, box_min,
+                    box_max)
         child = node + 1
-        for d in range(3):
-            box_min[node, d] = box_min[child, d]
-            box_max[node, d] = box_max[child, d]
         while child != end:
-            m = mass[child]
-            m_total += m
-            cx += m * com[child, 0]
-            cy += m * com[child, 1]
-            cz += m * com[child, 2]
-            eps_max = max(eps_max, max_softening[child])
-            for d in range(3):
-                box_min[node, d] = min(box_min[node, d], box_min[child, d])
-                box_max[node, d] = max(box_max[node, d], box_max[child, d])
+            _add_member(node, child, mass, com, max_softening, box_min, box_max, mass, com,
+                        max_softening, box_min, box_max)
             child = next_node[child]
             if child < 0:
                 child = n_nodes
-        cx /= m_total
-        cy /= m_total
-        cz /= m_total
-        for c in range(6):
-            q[c] = 0.0
+        _finish_node(node, mass, com, quadrupole)
+        q = quadrupole[node]
         child = node + 1
         while child != end:
             for c in range(6):
                 q[c] += quadrupole[child, c]
-            _add_point_quadrupole(q, mass[child], com[child, 0] - cx, com[child, 1] - cy,
-                                  com[child, 2] - cz)
+            _add_point_quadrupole(q, mass[child], com[child, 0] - com[node, 0],
+                                  com[child, 1] - com[node, 1], com[child, 2] - com[node, 2])
             child = next_node[child]
             if child < 0:
                 child = n_nodes
-        mass[node] = m_total
-        com[node, 0] = cx
-        com[node, 1] = cy
-        com[node, 2] = cz
-        for c in range(6):
-            quadrupole[node, c] = q[c]
-        max_softening[node] = eps_max
 
 
 @njit(cache=True, parallel=True)
