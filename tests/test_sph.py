@@ -5,6 +5,7 @@ import numpy as np
 import pytest
 
 from galsph.sph import KERNELS, balsara_factor, compute_density, compute_hydro_forces
+from galsph.sph.density import GRAD_H_DENOMINATOR_MIN
 from galsph.tree import build_tree
 
 GAMMA = 5.0 / 3.0
@@ -48,7 +49,9 @@ def brute_density(name, x, v, m, h, box):
     w, dw = _w_and_dw(name, q)
     rho = (m[None, :] * w).sum(1) / h**3
     drho_dh = -(m[None, :] * (3 * w + q * dw)).sum(1) / h**4
-    f = 1.0 / (1.0 + h / (3 * rho) * drho_dh)
+    # the grad-h factor with the module's guard: its divisor is at least GRAD_H_DENOMINATOR_MIN
+    # (it binds in the clump's outskirts for the Wendland kernels, whose f would reach ~17)
+    f = 1.0 / np.maximum(1.0 + h / (3 * rho) * drho_dh, GRAD_H_DENOMINATOR_MIN)
     with np.errstate(invalid="ignore", divide="ignore"):
         grad = np.where(r[..., None] > 0, d / r[..., None], 0.0) * (dw / h[:, None] ** 4)[..., None]
     dv = v[:, None, :] - v[None, :, :]
@@ -123,12 +126,22 @@ def _hydro_inputs(dens, n_gas, seed=5):
 
 
 def _close(actual, expected, rtol=1e-10):
-    """Relative agreement, with the scale of the whole array as floor for near-zero entries."""
+    """Relative agreement, with the scale of the whole array as floor for near-zero entries.
+
+    The tree passes and the brute force add the same pair terms in other orders, so they agree
+    to round-off (measured <= 3.2e-15 of the array's scale for density, f, div v and curl v,
+    <= 7.5e-16 for the forces): rtol is a round-off floor, not 3x a physics error."""
     np.testing.assert_allclose(actual, expected, rtol=rtol,
                                atol=rtol * np.abs(expected).max())
 
 
 # ---------------------------------------------------------------- tests
+# Largest |rho - 1| and |f - 1| on the 12^3 periodic lattice at each kernel's default
+# neighbour number (measured): the E0 error of a lattice, smaller for the smoother kernels.
+LATTICE_DEVIATION = {"cubic_spline": (4.0e-3, 1.0e-2), "wendland_c2": (3.7e-3, 7.6e-3),
+                     "wendland_c4": (6.1e-4, 1.2e-3), "wendland_c6": (1.6e-4, 4.3e-4)}
+
+
 @pytest.mark.parametrize("name", sorted(KERNELS))
 def test_lattice_density(name):
     kernel = KERNELS[name]
@@ -142,11 +155,14 @@ def test_lattice_density(name):
     res = compute_density(tree, x, np.zeros((n, 3)), m, guess, np.arange(n), n, kernel.id,
                           kernel.default_neighbours, box_size=1.0)
     assert res.converged.all()
-    np.testing.assert_allclose(res.density, 1.0, rtol=5e-3)
+    density_deviation, grad_h_deviation = LATTICE_DEVIATION[name]
+    np.testing.assert_allclose(res.density, 1.0, rtol=2 * density_deviation)
     mass_ratio = 4 * np.pi / 3 * res.smoothing_length**3 * res.density / (
         kernel.default_neighbours * m)
+    # the iteration's contract (h_tolerance 1e-4 in h), not a measurement: on the lattice it
+    # converges much further (measured <= 7e-13)
     assert np.all(np.abs(np.cbrt(mass_ratio) - 1) < 1e-4)
-    np.testing.assert_allclose(res.grad_h, 1.0, atol=2e-2)
+    np.testing.assert_allclose(res.grad_h, 1.0, atol=2 * grad_h_deviation)
 
 
 @pytest.mark.parametrize("periodic", [False, True])
@@ -163,11 +179,11 @@ def test_density_matches_brute_force(name, periodic):
     np.testing.assert_array_equal(dens.n_neighbours, count)
     # kernel-mass condition (4 pi / 3) h^3 rho = N m to the tolerance in h: the Newton
     # correction dh = -F / F' at the returned h, F = h^3 rho - 3 N m / (4 pi),
-    # F' = 3 h^2 rho / f, is below 1e-4 h
+    # F' = 3 h^2 rho / f, is below 1e-4 h (the h_tolerance asked for; measured <= 2.7e-8)
     residual = h**3 * rho - 3 * 40 * m[:n_gas] / (4 * np.pi)
     correction = residual * f / (3 * h**3 * rho)
     assert np.all(np.abs(correction) < 1e-4)
-    assert f.max() > 1.2 * f.min()  # a strongly non-uniform set
+    assert f.max() > 1.2 * f.min()  # a strongly non-uniform set (measured f ratio 8.7-15)
 
 
 @pytest.mark.parametrize("periodic", [False, True])
@@ -196,6 +212,7 @@ def test_momentum_conservation_and_entropy_increase():
                                KERNELS["cubic_spline"].id, 1.0, GAMMA, box_size=box)
     mg = m[:n_gas, None]
     total = np.abs((mg * res.acceleration).sum(0))
+    # antisymmetric pair forces: round-off only (measured 4.3e-17); a round-off floor
     assert np.all(total <= 1e-12 * np.abs(mg * res.acceleration).sum(0))
     assert np.all(res.entropy_rate >= 0.0)
 
@@ -214,6 +231,7 @@ def test_energy_conservation_without_viscosity(periodic):
     kinetic_power = mg * (v[:n_gas] * res.acceleration).sum(1)
     thermal_power = mg * (-(pressure / dens.density) * dens.div_v)
     balance = kinetic_power.sum() + thermal_power.sum()
+    # an identity of the grad-h equations: round-off only (measured 0 and 2.3e-17)
     assert abs(balance) <= 1e-12 * np.abs(kinetic_power).sum()
 
 
@@ -236,15 +254,22 @@ def test_active_subset_matches_all_active():
     np.testing.assert_array_equal(part.max_signal_velocity, full.max_signal_velocity[active])
 
 
-def test_h_bounds_report_unconverged():
+def test_h_bounds_hold_particles_at_the_bound():
     x, v, m, n_gas = clumpy_set(False)
     tree = build_tree(x, m, 0.01)
-    res = compute_density(tree, x, v, m, np.full(n_gas, 0.05), np.arange(n_gas), n_gas, 0, 48,
-                          h_max=0.08)
-    # the sparse background needs h > 0.08: flagged, h stopped at the bound
-    assert not res.converged[600:].all() and res.converged[:600].any()
-    assert np.all(res.smoothing_length <= 0.08)
-    assert np.all(res.smoothing_length[~res.converged] == 0.08)
+    args = (tree, x, v, m, np.full(n_gas, 0.05), np.arange(n_gas), n_gas, 0, 48)
+    free = compute_density(*args)
+    res = compute_density(*args, h_max=0.08)
+    # the sparse background needs h > 0.08 (590 of its 600, and 27 of the clump's outskirts):
+    # held at the bound with no grad-h term (f = 1, the contract of galsph.sph.density)
+    needs_more = free.smoothing_length > 0.08
+    assert needs_more[600:].sum() > 500
+    assert res.converged.all()
+    assert np.all(res.smoothing_length[needs_more] == 0.08)
+    assert np.all(res.grad_h[needs_more] == 1.0)
+    # below the bound the same density to the iteration's tolerance (1e-4 in h, so 3e-4 in rho:
+    # a contract, not a measurement; the bracket at the bound changes the Newton path by ~1e-11)
+    np.testing.assert_allclose(res.density[~needs_more], free.density[~needs_more], rtol=3e-4)
 
 
 def test_bad_input_is_an_error():
