@@ -24,12 +24,15 @@ def test_normalised_by_quadrature(name):
     for a, b in ((0.0, 0.5), (0.5, 1.0)):  # exact for the polynomial pieces
         q = 0.5 * (b - a) * nodes + 0.5 * (b + a)
         total += 0.5 * (b - a) * np.sum(weights * 4 * np.pi * q**2 * kernel.w(q))
-    assert abs(total - 1.0) < 1e-8
+    # 24 Gauss-Legendre nodes integrate the pieces (degree <= 13) exactly: only round-off is
+    # left (measured <= 3.3e-16), so the bound is a round-off floor
+    assert abs(total - 1.0) < 1e-14
 
 
 @pytest.mark.parametrize("name", sorted(KERNELS))
 def test_matches_closed_form(name):
     q = np.linspace(0.0, 0.999, 1001)
+    # the same polynomial evaluated another way: round-off (measured <= 1.2e-15), a floor
     np.testing.assert_allclose(KERNELS[name].w(q), CLOSED_FORMS[name](q), rtol=1e-12,
                                atol=1e-14)
 
@@ -42,7 +45,9 @@ def test_derivative_matches_finite_differences(name):
     step = 1e-6
     numeric = (kernel.w(q + step) - kernel.w(q - step)) / (2 * step)
     scale = np.abs(kernel.dw_dq(q)).max()
-    np.testing.assert_allclose(kernel.dw_dq(q), numeric, rtol=0, atol=1e-7 * scale)
+    # central differences of step 1e-6: truncation ~1e-12, round-off ~1e-10 (measured 0.7-1.8e-10
+    # of the largest |w'|)
+    np.testing.assert_allclose(kernel.dw_dq(q), numeric, rtol=0, atol=5e-10 * scale)
 
 
 @pytest.mark.parametrize("name", sorted(KERNELS))
@@ -59,6 +64,7 @@ def test_dimensional_kernel():
     kernel = KERNELS["wendland_c4"]
     r = np.array([0.1, 0.7, 1.9, 2.5])
     h = 2.0
+    # the same arithmetic (measured difference 0): rtol is a round-off floor
     np.testing.assert_allclose(kernel.W(r, h), kernel.w(r / h) / h**3, rtol=1e-15)
     np.testing.assert_allclose(kernel.dW_dr(r, h), kernel.dw_dq(r / h) / h**4, rtol=1e-15)
 
