@@ -17,7 +17,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
-from galsph.gravity.softening import (SPLINE_SUPPORT_FACTOR, softened_force_factor,
+from galsph.gravity.softening import (SPLINE_SUPPORT_FACTOR, softened_force_and_potential,
                                       softened_potential)
 
 
@@ -46,11 +46,12 @@ def _direct_kernel(positions, masses, support, targets, G):
             dz = zi - positions[j, 2]
             r = np.sqrt(dx * dx + dy * dy + dz * dz)
             h = max(hi, support[j])
-            mf = masses[j] * softened_force_factor(r, h)
+            f, p = softened_force_and_potential(r, h)
+            mf = masses[j] * f
             ax -= mf * dx
             ay -= mf * dy
             az -= mf * dz
-            phi += masses[j] * softened_potential(r, h)
+            phi += masses[j] * p
         acc[t, 0] = G * ax
         acc[t, 1] = G * ay
         acc[t, 2] = G * az

@@ -38,11 +38,14 @@ SPLINE_SUPPORT_FACTOR = 2.8
 
 
 @njit(cache=True, inline="always")
-def softened_force_factor(r, h):
-    """Force factor f(r, h) of the cubic-spline softened gravity, ``a = -G m f r_vec``.
+def softened_force_and_potential(r, h):
+    """Force factor f(r, h) and potential per unit ``G m`` of the cubic-spline softened point
+    mass, ``a = -G m f r_vec`` and ``phi = G m p`` (returns ``(f, p)``).
 
-    Springel, Yoshida & White (2001), eq. A2 differentiated (Springel 2005, eq. 4); Newtonian
-    ``1 / r^3`` for ``r >= h``. At ``r = 0`` with ``h = 0`` it returns 0 (no self-force).
+    Springel, Yoshida & White (2001), eq. A2 and its derivative (Springel 2005, eq. 4; module
+    docstring): Newtonian ``1 / r^3`` and ``-1 / r`` for ``r >= h``; ``phi(0, h) = -2.8 / h =
+    -1 / epsilon``. At ``r = 0`` with ``h = 0`` both are 0 (no self-interaction). The pieces
+    are written once, here.
 
     Parameters
     ----------
@@ -53,40 +56,32 @@ def softened_force_factor(r, h):
     """
     if r >= h:
         if r > 0.0:
-            return 1.0 / (r * r * r)
-        return 0.0
+            return 1.0 / (r * r * r), -1.0 / r
+        return 0.0, 0.0
     inv_h = 1.0 / h
     inv_h3 = inv_h * inv_h * inv_h
     u = r * inv_h
     if u < 0.5:
-        return inv_h3 * (10.666666666666667 + u * u * (32.0 * u - 38.4))
-    return inv_h3 * (21.333333333333333 - 48.0 * u + 38.4 * u * u
-                     - 10.666666666666667 * u * u * u - 0.066666666666666667 / (u * u * u))
+        return (inv_h3 * (10.666666666666667 + u * u * (32.0 * u - 38.4)),
+                inv_h * (-2.8 + u * u * (5.333333333333333 + u * u * (6.4 * u - 9.6))))
+    return (inv_h3 * (21.333333333333333 - 48.0 * u + 38.4 * u * u
+                      - 10.666666666666667 * u * u * u - 0.066666666666666667 / (u * u * u)),
+            inv_h * (-3.2 + 0.066666666666666667 / u
+                     + u * u * (10.666666666666667
+                                + u * (-16.0 + u * (9.6 - 2.1333333333333333 * u)))))
+
+
+# The tree walk's fast-math loop calls the two halves separately, each inlined with the other
+# half removed as dead code: calling the pair function there instead changes how the loop is
+# vectorised, and so the last bit of its sums (measured).
+
+@njit(cache=True, inline="always")
+def softened_force_factor(r, h):
+    """Force factor f(r, h) of :func:`softened_force_and_potential`, ``a = -G m f r_vec``."""
+    return softened_force_and_potential(r, h)[0]
 
 
 @njit(cache=True, inline="always")
 def softened_potential(r, h):
-    """Potential per unit ``G m`` of the cubic-spline softened point mass, phi(r, h) / (G m).
-
-    Springel, Yoshida & White (2001), eq. A2 (Springel 2005, eq. 4); ``-1 / r`` for
-    ``r >= h``; ``phi(0, h) = -2.8 / h = -1 / epsilon``. At ``r = 0`` with ``h = 0`` it
-    returns 0 (no self-potential).
-
-    Parameters
-    ----------
-    r : float
-        Pair separation (>= 0).
-    h : float
-        Spline support, 2.8 times the Plummer-equivalent softening (>= 0).
-    """
-    if r >= h:
-        if r > 0.0:
-            return -1.0 / r
-        return 0.0
-    inv_h = 1.0 / h
-    u = r * inv_h
-    if u < 0.5:
-        return inv_h * (-2.8 + u * u * (5.333333333333333 + u * u * (6.4 * u - 9.6)))
-    return inv_h * (-3.2 + 0.066666666666666667 / u
-                    + u * u * (10.666666666666667
-                               + u * (-16.0 + u * (9.6 - 2.1333333333333333 * u))))
+    """Potential per unit ``G m``, phi(r, h) / (G m), of :func:`softened_force_and_potential`."""
+    return softened_force_and_potential(r, h)[1]
