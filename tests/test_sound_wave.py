@@ -48,22 +48,21 @@ def velocity_phase(sim, k):
     return np.angle(coefficient)
 
 
-@pytest.mark.parametrize("viscosity_alpha", [0.8, 0.0])
-def test_sound_wave_travels_at_the_sound_speed(monkeypatch, viscosity_alpha):
-    """With the default viscosity and without; without it the flow is smooth and adiabatic, so
-    the total energy must be conserved: its change is measured against the wave's energy."""
+def run_wave(monkeypatch, viscosity_alpha, n_along, n_across, time_end):
+    """The wave's speed over the sound speed, less 1, and the largest change of the total energy
+    over the wave's energy, from the synchronisation points of a hydro-only run."""
     def no_gravity(*args, **kwargs):
         raise AssertionError("a hydro-only run must not call the gravity walk")
 
     monkeypatch.setattr(galsph.gravity.stage, "tree_gravity", no_gravity)
-    particles, box, k = sound_wave_particles()
+    particles, box, k = sound_wave_particles(n_along=n_along, n_across=n_across)
     parameters = resolve_parameters(({
         "InternalUnitSystem": {"UnitLength_in_cgs": 1, "UnitMass_in_cgs": 1,
                                "UnitVelocity_in_cgs": 1},
         "PhysicalConstants": {"G": 1},
         "InitialConditions": {"periodic": 1},
-        "TimeIntegration": {"time_end": 1.0, "dt_max": 0.01},
-        "Statistics": {"delta_time": 0.1},
+        "TimeIntegration": {"time_end": time_end, "dt_max": 0.01},
+        "Statistics": {"delta_time": time_end / 10},
         "SPH": {"gamma": GAMMA, "kernel": "wendland_c4", "viscosity_alpha": viscosity_alpha}},
         "test"))
     sim = Simulation(particles, parameters, box_size=box, physics={"gravity": "off"},
@@ -82,14 +81,33 @@ def test_sound_wave_travels_at_the_sound_speed(monkeypatch, viscosity_alpha):
             times.append(sim.time)
             phases.append(velocity_phase(sim, k))
             energies.append(sim.energy()["E_total"])
+    assert sim.stage("hydro").calls > 0
     # v ~ sin(kx - wt): the Fourier phase falls by w t
     omega = -np.polyfit(times, np.unwrap(phases), 1)[0]
-    speed = omega / k
+    speed_error = omega / k / sound_speed - 1.0
     energy_change = np.max(np.abs(np.array(energies) - energies[0])) / wave_energy
-    print(f"alpha {viscosity_alpha}: sound speed {speed:.5f}, expected {sound_speed:.5f}; "
-          f"max |dE| / E_wave = {energy_change:.2e}")
-    assert abs(speed / sound_speed - 1) < 0.01
-    if viscosity_alpha == 0.0:
-        # measured 4.9e-5 of the wave's energy over one period (1.6e-4 with viscosity on)
-        assert energy_change < 5e-4
-    assert sim.stage("hydro").calls > 0
+    print(f"alpha {viscosity_alpha}, {n_along} per wavelength to t = {time_end}: sound speed "
+          f"{speed_error:+.2e} off; max |dE| / E_wave = {energy_change:.2e}")
+    return speed_error, energy_change
+
+
+def test_sound_wave_travels_at_the_sound_speed_short(monkeypatch):
+    """The default run's version: 32 particles per wavelength (8 across), half a period, no
+    viscosity (a smooth adiabatic flow, so the total energy is conserved). Measured: speed
+    -3.6e-3 (the C4 lattice's dispersion at this h / wavelength; -2.7e-4 at 64), energy change
+    1.9e-4 of the wave's energy."""
+    speed_error, energy_change = run_wave(monkeypatch, 0.0, 32, 8, 0.5)
+    assert abs(speed_error) < 0.011
+    assert energy_change < 6e-4
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("viscosity_alpha", [0.8, 0.0])
+def test_sound_wave_travels_at_the_sound_speed(monkeypatch, viscosity_alpha):
+    """64 per wavelength over one period, with the default viscosity and without (total energy
+    is conserved either way: viscosity only turns kinetic into thermal energy). Measured:
+    speed -3.8e-4 and -2.7e-4, energy change 1.6e-4 and 4.9e-5 of the wave's energy (~100 s
+    each on 2 cores)."""
+    speed_error, energy_change = run_wave(monkeypatch, viscosity_alpha, 64, 10, 1.0)
+    assert abs(speed_error) < 1e-3
+    assert energy_change < (5e-4 if viscosity_alpha else 1.5e-4)
