@@ -22,11 +22,22 @@ def test_evrard_few_steps(tmp_path):
     sim.run()
     stats = np.loadtxt(tmp_path / "statistics.txt")
     e_total = stats[:, 6]
-    assert np.max(np.abs(e_total - e_total[0])) < 1e-4 * abs(e_total[0])
+    assert np.max(np.abs(e_total - e_total[0])) < 1.3e-7 * abs(e_total[0])  # measured 4.4e-8
     assert stats[-1, 3] > stats[0, 3]  # kinetic energy grows: the collapse has begun
+    # Starting from rest, v_r = a_r t with the IC's exact acceleration: M(<r) = r^2 makes gravity
+    # -G M / r^2 = -1 everywhere inside, and P = (gamma - 1) u rho with rho = 1 / (2 pi r)
+    # pushes out with (gamma - 1) u / r, so v_r = -(1 - (gamma - 1) u / r) t. Away from the
+    # centre and the surface (0.3 < r < 0.8) the run has it to -1.2 % (median; all particles
+    # within -3.1 %..+2.6 %: SPH and softening smoothing), a frozen fluid not at all.
     p = sim.particles
-    radial = np.einsum("ij,ij->i", p.Coordinates, p.Velocities)
-    assert np.median(radial) < 0
+    r = np.linalg.norm(p.Coordinates, axis=1)
+    v_r = np.einsum("ij,ij->i", p.Coordinates, p.Velocities) / r
+    middle = (r > 0.3) & (r < 0.8)
+    gamma = sim.parameters["SPH"]["gamma"]
+    expected = -(1.0 - (gamma - 1.0) * evrard.INTERNAL_ENERGY / r[middle]) * sim.time
+    ratio = v_r[middle] / expected
+    assert abs(np.median(ratio) - 1.0) < 0.035
+    assert np.all(np.abs(ratio - 1.0) < 0.09)
 
 
 @pytest.mark.slow
@@ -36,6 +47,8 @@ def test_evrard_against_the_1d_reference(tmp_path):
     assert sim.time == pytest.approx(3.0)
     result = evrard.compare(tmp_path)
     print({k: v for k, v in result.items() if not isinstance(v, (list, np.ndarray))})
+    # measured (docs/validation.md: 2-core machine, the shipped defaults): |dE/E| 2.73e-3,
+    # thermal maximum at 1.085 against the reference's 1.065, density 0.056 dex at t = 0.8
     assert result["energy_error_max"] <= 3e-3
-    assert abs(result["run_E_thermal_max_time"] - result["reference_E_thermal_max_time"]) <= 0.1
+    assert abs(result["run_E_thermal_max_time"] - result["reference_E_thermal_max_time"]) <= 0.06
     assert result["density_log_error"] <= 0.12
