@@ -30,7 +30,8 @@ def random_particles(n_gas=40, n_dm=60, seed=3):
     p.Acceleration[:] = rng.normal(size=(n, 3))
     p.Potential[:] = -rng.uniform(1, 2, n)
     for name in p.gas_field_names:
-        getattr(p, name)[:] = rng.uniform(0.1, 2.0, n_gas)
+        values = getattr(p, name)
+        values[:] = rng.uniform(0.1, 2.0, values.shape)
     return p
 
 
@@ -95,7 +96,8 @@ def test_round_trip_is_bitwise_exact(tmp_path):
         assert bitwise_equal(getattr(q, name), getattr(p, name)), name
     assert ic.time == 0.1 * 3 and ic.time.hex() == (0.1 * 3).hex()
     assert np.array_equal(ic.box_size, [12.5, 12.5, 12.5])
-    assert ic.parameters == parameters
+    # the Physics section comes back as the resolved choices (ic.physics), not as parameters
+    assert ic.parameters == {k: v for k, v in parameters.items() if k != "Physics"}
     assert ic.parameters["SPH"]["viscosity_alpha"].hex() == (0.1 + 0.2).hex()
     assert ic.parameters["PhysicalConstants"]["G"] is None
     assert ic.physics == PHYSICS
