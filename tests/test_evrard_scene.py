@@ -74,7 +74,8 @@ def test_parsed_options_give_the_same_ic_as_keywords():
 def test_lattice_count_is_close_to_the_request(lattice_ic):
     """Whole shells of the lattice: the count is within a shell of N (968 for 1e3, 9952 for
     1e4, 100024 for 1e5)."""
-    for n, tolerance in ((1000, 0.04), (10_000, 0.01), (100_000, 0.002)):
+    # measured: 968 (-3.2 %), 9952 (-0.48 %), 100024 (+0.024 %)
+    for n, tolerance in ((1000, 0.04), (10_000, 0.01), (100_000, 7e-4)):
         count = evrard.make_ic(n_particles=n).particles.n_gas if n != 10_000 \
             else lattice_ic.particles.n_gas
         assert abs(count - n) <= tolerance * n, (n, count)
@@ -86,6 +87,7 @@ def test_gas_sphere_at_rest_with_unit_mass_and_radius(placement, lattice_ic):
     ic = lattice_ic if placement == "lattice" else evrard.make_ic(n_particles=10_000,
                                                                   placement="random")
     p = ic.particles
+    # exact constructions: the rtol / atol of 1e-12..1e-14 below are round-off floors
     assert p.n_dm == 0 and p.n_gas == p.n and np.all(p.PartType == GAS)
     assert len(np.unique(p.ParticleIDs)) == p.n
     assert p.total_mass() == pytest.approx(1.0, rel=1e-12)
@@ -109,10 +111,11 @@ def test_mass_profile_follows_r_squared(lattice_ic):
     p = lattice_ic.particles
     r = radii(p)
     for radius in (0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0):
+        # measured 2.1 % at worst
         assert p.Masses[r < radius].sum() == pytest.approx(radius ** 2, rel=0.03), radius
     edges = np.array([0.2, 0.4, 0.6, 0.8, 1.0])
     shell_mass = np.histogram(r, edges, weights=p.Masses)[0]
-    np.testing.assert_allclose(shell_mass, np.diff(edges ** 2), rtol=0.05)
+    np.testing.assert_allclose(shell_mass, np.diff(edges ** 2), rtol=0.05)  # measured 4.9 %
 
 
 def test_smoothing_length_guess_holds_the_run_neighbour_number_of_the_analytic_density(lattice_ic):
@@ -136,8 +139,8 @@ def cubic_spline_density(positions, masses, h):
 def test_lattice_placement_has_far_less_density_noise_than_random(lattice_ic):
     """SPH density at the guessed h over the analytic rho, 0.2 < r < 0.7, N = 1e4.
 
-    Measured: lattice scatter 0.0007 dex (bias -0.001), random 0.11 dex (Poisson noise of ~50
-    neighbours plus clumping).
+    Measured (32 neighbours): lattice scatter 0.0036 dex (bias +0.0020), random 0.12 dex
+    (Poisson noise of ~32 neighbours plus clumping), 34 times the lattice's.
     """
     scatter = {}
     for placement in ("lattice", "random"):
@@ -149,9 +152,9 @@ def test_lattice_placement_has_far_less_density_noise_than_random(lattice_ic):
         log_ratio = np.log10(rho[middle] / evrard.density(r[middle]))
         scatter[placement] = log_ratio.std()
         if placement == "lattice":
-            assert abs(log_ratio.mean()) < 0.01
-    assert scatter["lattice"] < 0.005
-    assert scatter["random"] > 10.0 * scatter["lattice"]
+            assert abs(log_ratio.mean()) < 0.006  # measured 0.0020
+    assert scatter["lattice"] < 0.011  # measured 0.0036
+    assert scatter["random"] > 10.0 * scatter["lattice"]  # measured 34 times
 
 
 # --- the parameter layer ---
@@ -341,20 +344,23 @@ def test_metrics_of_an_exact_run_and_of_one_off_by_a_known_factor(fake_run):
     exact, energy_error = make("exact", 1.0)
     result = evrard.compare(exact, reference_dir)
     assert result["snapshot_time"] == 0.8 and result["reference_time"] == 0.8
-    assert result["energy_error_max"] == pytest.approx(energy_error, rel=1e-6)
-    assert result["density_log_error"] < 1e-3
+    # the statistics are read back exactly (measured 5.6e-15: round-off)
+    assert result["energy_error_max"] == pytest.approx(energy_error, rel=1e-12)
+    assert result["density_log_error"] < 7e-4  # measured 2.3e-4 (the binning of the profile)
     assert result["density_bins_used"] == result["density_bins"] == 50
-    assert result["run_E_kin_max_time"] == pytest.approx(0.853, abs=1e-3)
-    assert result["run_E_kin_max"] == pytest.approx(0.5, rel=1e-3)
-    assert result["run_E_thermal_max_time"] == pytest.approx(1.1, abs=1e-3)
-    assert result["reference_E_kin_max_time"] == pytest.approx(0.91, abs=1e-3)
-    assert result["reference_E_kin_max"] == pytest.approx(0.4, rel=1e-3)
-    assert result["reference_E_thermal_max_time"] == pytest.approx(1.17, abs=1e-3)
-    assert result["reference_E_thermal_max"] == pytest.approx(0.55, rel=1e-3)
+    # the fake curves are sampled every 0.01; the maxima come back to (measured) 1.1e-6 in time
+    # and 1.5e-7 in value where the peak lies between samples, exactly where it lies on one
+    assert result["run_E_kin_max_time"] == pytest.approx(0.853, abs=3e-6)
+    assert result["run_E_kin_max"] == pytest.approx(0.5, rel=5e-7)
+    assert result["run_E_thermal_max_time"] == pytest.approx(1.1, abs=1e-12)
+    assert result["reference_E_kin_max_time"] == pytest.approx(0.91, abs=1e-12)
+    assert result["reference_E_kin_max"] == pytest.approx(0.4, rel=1e-12)
+    assert result["reference_E_thermal_max_time"] == pytest.approx(1.17, abs=1e-12)
+    assert result["reference_E_thermal_max"] == pytest.approx(0.55, rel=1e-12)
 
     off, _ = make("off", 10.0 ** 0.1)
     assert evrard.compare(off, reference_dir)["density_log_error"] == \
-        pytest.approx(0.1, abs=1e-3)
+        pytest.approx(0.1, abs=7e-4)  # measured +2.2e-4
 
 
 def test_comparison_refuses_a_run_without_a_snapshot_at_0_8(fake_run, tmp_path):
