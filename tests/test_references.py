@@ -4,6 +4,11 @@ Ladder: published values (Toro's Table 4.3 star states; Sedov's xi0 and Kamm & T
 constants) -> the conservation laws the solutions must satisfy (Rankine-Hugoniot fluxes across
 every shock, isentropic self-similar rarefactions, the Euler equations by finite differences
 for Sedov, mass and energy budgets for Noh) -> symmetries and errors. The whole file takes ~1 s.
+
+Tolerances: against published values, the printed digits' rounding (or 3x the measured offset
+where that is larger); the closed-form identities (fluxes, invariants, budgets by exact
+quadrature, symmetries) hold to round-off, measured 1e-16..1e-14, so their 1e-12..1e-14 bounds
+are round-off floors, not 3x a physics error.
 """
 
 import math
@@ -66,15 +71,17 @@ def test_riemann_toro_test_5_matches_to_the_printed_significant_figures():
 
 def test_sod_tube_star_state_wave_pattern_and_shock_position():
     sod = solve_riemann(1.0, 0.0, 1.0, 0.125, 0.0, 0.1, GAMMA_TORO)
+    # printed to 9 decimals (rounding 5e-10): measured 5.1e-11 and 4.9e-11 off
     assert sod.p_star == pytest.approx(0.303130178, abs=1e-9)
     assert sod.u_star == pytest.approx(0.927452620, abs=1e-9)
     assert (sod.left_wave, sod.right_wave) == ("rarefaction", "shock")
     assert sod.shock_speed_left is None and sod.head_speed_right is None
-    assert sod.shock_speed_right == pytest.approx(1.7521557, abs=1e-6)
+    # printed to 7 decimals (rounding 5e-8): measured 3.2e-8 off
+    assert sod.shock_speed_right == pytest.approx(1.7521557, abs=1e-7)
     assert sod.head_speed_left == pytest.approx(-math.sqrt(1.4), rel=1e-15)
     t, x0 = 0.2, 0.5
     shock = sod.shock_position(t, x0=x0)
-    assert shock == pytest.approx(x0 + 0.2 * 1.7521557, abs=1e-6)
+    assert shock == pytest.approx(x0 + 0.2 * 1.7521557, abs=2e-8)  # measured 6.4e-9 (0.2 x 3.2e-8)
     np.testing.assert_allclose(sod.shock_position(np.array([0.0, t]), x0=x0), [x0, shock])
     rho, u, p = sod.sample(np.array([shock - 1e-9, shock + 1e-9]), t, x0=x0)
     np.testing.assert_allclose(rho, [sod.rho_star_right, 0.125], rtol=1e-14)
@@ -114,7 +121,9 @@ def test_riemann_shocks_satisfy_rankine_hugoniot(number):
         rho, u, p = solution.sample(np.array([position - offset, position + offset]), t)
         mismatch = _shock_frame_flux_mismatch((rho[0], u[0], p[0]), (rho[1], u[1], p[1]),
                                               shock_speed, GAMMA_TORO)
-        assert np.all(mismatch < 1e-10), (number, mismatch)
+        # the states either side of the offset are the constant ones: round-off (measured
+        # <= 1.0e-15), so the bound is a round-off floor
+        assert np.all(mismatch < 1e-12), (number, mismatch)
     assert n_shocks == {1: 1, 3: 1, 4: 1, 5: 2}[number]
 
 
@@ -189,13 +198,15 @@ def test_riemann_errors():
 def test_sedov_xi0_matches_the_literature():
     # Kamm & Timmes (2007), spherical, uniform density: alpha = 0.4936 (gamma = 5/3) and
     # 0.8510 (gamma = 1.4), i.e. xi0 = alpha^(-1/5) = 1.1517 and 1.0328 (Taylor 1950: 1.033).
-    assert SedovSolution(5.0 / 3.0).xi0 == pytest.approx(1.1517, abs=1e-3)
-    assert SedovSolution(1.4).xi0 == pytest.approx(1.0328, abs=1e-3)
+    # printed to 4 decimals (rounding 5e-5): measured -3.4e-5 and -2.3e-5
+    assert SedovSolution(5.0 / 3.0).xi0 == pytest.approx(1.1517, abs=1e-4)
+    assert SedovSolution(1.4).xi0 == pytest.approx(1.0328, abs=1e-4)
     # Kamm & Timmes' gamma = 1.4 energy constants for the three geometries; their planar one
     # counts one side of the plane (this module's 1D energy counts both, hence the 2).
     alphas = {d: SedovSolution(1.4, dimensions=d).alpha for d in (1, 2, 3)}
-    assert alphas[3] == pytest.approx(0.8510, rel=1e-3)
-    assert alphas[2] == pytest.approx(0.9840, rel=1e-3)
+    # measured +8.4e-5, +7.5e-5 (within the 4 printed digits) and +4.5e-4
+    assert alphas[3] == pytest.approx(0.8510, rel=2.5e-4)
+    assert alphas[2] == pytest.approx(0.9840, rel=2.5e-4)
     assert alphas[1] / 2.0 == pytest.approx(0.5385, rel=1e-3)
 
 
@@ -215,8 +226,9 @@ def _blast_energy(solution, t, n_nodes=400):
 def test_sedov_profiles_hold_the_blast_energy(gamma, dimensions):
     solution = SedovSolution(gamma, energy=2.5, rho0=0.7, dimensions=dimensions)
     for t in (0.05, 1.3):
-        # measured agreement 1e-13 (400 Gauss-Legendre nodes against the quadrature of xi0)
-        assert _blast_energy(solution, t) == pytest.approx(2.5, rel=1e-10)
+        # measured agreement 1.0e-13 at worst (400 Gauss-Legendre nodes against the
+        # quadrature of xi0)
+        assert _blast_energy(solution, t) == pytest.approx(2.5, rel=3e-13)
 
 
 @pytest.mark.parametrize("gamma", [5.0 / 3.0, 1.4])
@@ -244,7 +256,7 @@ def test_sedov_profiles_are_self_similar():
     np.testing.assert_allclose(collapsed[0], collapsed[1], rtol=1e-10, atol=1e-300)
     # the centre: zero density and velocity, finite pressure (0.3062 p2 for gamma = 5/3)
     assert collapsed[0][0, 0] == 0.0 and collapsed[0][1, 0] == 0.0
-    assert 0.30 < collapsed[0][2, 0] < 0.31
+    assert 0.30 < collapsed[0][2, 0] < 0.31  # measured 0.3062 (Sedov's 0.306)
 
 
 @pytest.mark.parametrize("gamma, dimensions", [(5.0 / 3.0, 3), (1.4, 3), (1.4, 2),
@@ -252,7 +264,7 @@ def test_sedov_profiles_are_self_similar():
 def test_sedov_profiles_solve_the_euler_equations(gamma, dimensions):
     # Central differences of the exact profiles in r and t: the residuals of continuity,
     # momentum and entropy advection, relative to their natural scales, vanish to the
-    # O(h^2) ~ 1e-8 truncation error (measured 1e-9 to 5e-8; changing one exponent of the
+    # O(h^2) ~ 1e-8 truncation error (measured 4e-10 to 5e-8; changing one exponent of the
     # closed form by 0.1 % raises them to >= 5e-5).
     solution = SedovSolution(gamma, dimensions=dimensions)
     t = 1.0
@@ -279,9 +291,10 @@ def test_sedov_profiles_solve_the_euler_equations(gamma, dimensions):
     momentum = rho * (d_dt(1) + v * d_dr(1)) + d_dr(2)
     entropy_advection = d_dt(3) + v * d_dr(3)
     rho2, v2, p2 = solution.post_shock_state(t)
-    assert np.max(np.abs(continuity)) < 1e-6 * rho2 * v2 / radius
-    assert np.max(np.abs(momentum)) < 1e-6 * p2 / radius
-    assert np.max(np.abs(entropy_advection)) < 1e-6 * v2 / radius
+    # measured at worst (over the four cases) 5.1e-8, 2.5e-8 and 6.4e-9
+    assert np.max(np.abs(continuity)) < 1.5e-7 * rho2 * v2 / radius
+    assert np.max(np.abs(momentum)) < 7.5e-8 * p2 / radius
+    assert np.max(np.abs(entropy_advection)) < 2e-8 * v2 / radius
 
 
 def test_sedov_errors():
@@ -357,7 +370,8 @@ def test_noh_shock_satisfies_rankine_hugoniot(dimensions):
                              gamma, dimensions=dimensions)
     mismatch = _shock_frame_flux_mismatch((rho[1], v[1], 1e-300), (rho[0], v[0], p[0]),
                                           0.5 * (gamma - 1.0) * 1.0, gamma)
-    assert np.all(mismatch < 1e-10), mismatch
+    # the inflow sampled 1e-13 outside the shock differs by ~1e-13 (measured <= 7.5e-14)
+    assert np.all(mismatch < 2.5e-13), mismatch
 
 
 def test_noh_errors():
