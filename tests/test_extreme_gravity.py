@@ -149,8 +149,8 @@ def test_short_run_conserves_energy_and_spreads_the_bins(scene, tmp_path):
     sim.run()
     assert sim.time == pytest.approx(time_end)
     result = scene.compare(out)
-    assert result["energy_error_max"] < bound
-    assert result["bin_spread_max"] >= spread
+    assert result["energy_error_max"] < bound  # measured: the docstring's table
+    assert result["bin_spread_max"] >= spread  # measured 3, 4, 6, 8
     steps = read_timesteps(out)
     assert result["steps"] == sim.step_count == int(steps["step"][-1])
     assert result["dt_smallest"] == pytest.approx(steps["dt"][steps["dt"] > 0].min())
@@ -211,11 +211,13 @@ def test_default_run_conserves_energy_to_the_stated_bound(scene, tmp_path):
     sim.run()
     result = scene.compare(out)
     assert result["run_time_end"] == pytest.approx(sim.time_end, rel=1e-9)
-    assert result["energy_error_max"] < bound
+    assert result["energy_error_max"] < bound  # measured: the docstring's table
     assert result["bin_spread_max"] >= spread
+    # measured at the defaults (the scene docstrings): collapse at 1.019 t_ff, the heavy
+    # particle moves by 0.006, the clump's half-mass radius changes by 3.5 %
     if scene is cold_collapse:
         assert abs(result["collapse_time_ratio"] - 1.0) < 0.05
     if scene is heavy_particle:
-        assert result["heavy_displacement"] < 0.05
+        assert result["heavy_displacement"] < 0.018
     if scene is density_spread:
-        assert 0.85 < result["clump_radius_ratio"] < 1.15
+        assert abs(result["clump_radius_ratio"] - 1.0) < 0.105
