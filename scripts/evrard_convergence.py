@@ -84,7 +84,7 @@ def print_table(rows, overrides):
         print(f"{r['n']:>7d} {r['wall']:>9.0f} {r['steps']:>6d} | {r['kin']:>9.4f} "
               f"{r['kin_time']:>6.3f} {r['kin_pct']:>+6.1f} | {r['th']:>8.4f} "
               f"{r['th_time']:>6.3f} {r['th_pct']:>+6.1f} | {r['dE']:>8.1e} | {r['dex']:>9.4f}")
-        if r["t_end"] < r["th_ref_time"] + 0.1:
+        if r["t_end"] - r["th_time"] < 0.03:  # the maximum is the last samples' rise
             print(f"        (statistics end at t = {r['t_end']:g}: the E_thermal maximum may "
                   f"not be reached)")
     converging = len(rows) > 1 and all(abs(b[f"{k}_pct"]) < abs(a[f"{k}_pct"])
