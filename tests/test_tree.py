@@ -55,6 +55,9 @@ def test_links_form_a_stackless_preorder_walk(plummer_tree):
 
 
 def test_node_moments_match_their_particles(plummer_tree):
+    # the same sums in another order: round-off only (measured 2.2e-16 in mass, 6.7e-16 in the
+    # centre, 4.3e-16 of the scale in the quadrupole; the particles lie inside their cells with
+    # no margin used), so the tolerances below are round-off floors, not 3x a physics error
     _, _, softening, tree = plummer_tree
     for node in range(0, tree.mass.size, 7):
         k = slice(tree.first[node], tree.first[node] + tree.count[node])
