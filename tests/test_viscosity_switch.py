@@ -24,6 +24,9 @@ def one_particle(alpha, div_old, div_new, elapsed, h=0.1, v_sig=1.0, c=0.2,
     return a[0]
 
 
+# The three unit tests below check the update's arithmetic against the formula worked by hand:
+# exact up to round-off, so their rel = 1e-12 is a round-off floor, not a physics margin.
+
 def test_alpha_jumps_to_the_local_value_in_a_steepening_compression():
     # d(div v)/dt = (-30 - -10) / 0.01 = -2000; S = h^2 2000 = 20; v = max(1, 0.4) = 1
     got = one_particle(0.1, -10.0, -30.0, 0.01)
