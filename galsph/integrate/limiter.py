@@ -93,8 +93,11 @@ def limit_time_bins(particles, timeline, tree, active, kick, box_size=None,
     changed[active_gas] = True
     is_active = changed.copy()
     woken_total = 0
+    # the active particles were capped against every neighbour above: they can break the rule
+    # only next to a particle woken in the cascade, so they are targets from its second round
+    searchable = ~is_active
     while True:
-        targets = np.flatnonzero(bins > bins[changed].min() + LIMITER_LEVELS)
+        targets = np.flatnonzero(searchable & (bins > bins[changed].min() + LIMITER_LEVELS))
         if not targets.size:
             break
         limit = min_neighbour_bin(tree, h, bins, n_gas, box_size, targets=targets,
@@ -112,6 +115,7 @@ def limit_time_bins(particles, timeline, tree, active, kick, box_size=None,
             woken_total += woken.size
         changed = np.zeros(n_gas, bool)
         changed[over] = True
+        searchable[:] = True
     if timers is not None and woken_total:
         timers.add_count("limiter wake-ups", woken_total)
     return woken_total
