@@ -17,6 +17,10 @@ A scene is one module (DESIGN §1) exposing the same names (STYLE rule 4):
 
 :data:`SCENES` maps names to modules; :func:`scene_by_name` resolves a name or fails listing
 the known ones (STYLE rule 5).
+
+Helpers every kind of scene uses live here: :data:`DIMENSIONLESS_UNITS` (the idealised tests'
+units), :func:`run_parameter_layer` (a recommended parameter layer), :func:`dark_matter_ic`,
+:func:`check_count` and :func:`check_positive` (option errors naming the scene).
 """
 
 from __future__ import annotations
@@ -26,8 +30,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from galsph.particles import Particles
+from galsph.particles import DARK_MATTER, Particles
 from galsph.units import UnitSystem
+
+DIMENSIONLESS_UNITS = UnitSystem(1.0, 1.0, 1.0, 1.0)
+"""SWIFT's idealised-test convention: cgs units of 1 and G = 1 (the N-body and hydro tests)."""
 
 
 @dataclass
@@ -80,6 +87,50 @@ def unit_system_layer(units: UnitSystem, explicit_G: bool) -> dict:
     if explicit_G:
         layer["PhysicalConstants"] = {"G": float(units.G)}
     return layer
+
+
+def run_parameter_layer(units: UnitSystem, explicit_G: bool, time_end: float, dt_max: float,
+                        snapshot_interval: float, statistics_interval: float,
+                        eta: float | None = None, **sections) -> dict:
+    """A scene's recommended parameter layer: its unit system (:func:`unit_system_layer`), the
+    run from t = 0 to ``time_end`` with steps up to ``dt_max`` (and ``eta`` where the scene sets
+    it), snapshots and statistics rows from t = 0 at their intervals, then ``sections``
+    (``Gravity``, ``SPH``, ...) as given."""
+    layer = unit_system_layer(units, explicit_G)
+    timing = {"time_begin": 0.0, "time_end": float(time_end), "dt_max": float(dt_max)}
+    if eta is not None:
+        timing["eta"] = float(eta)
+    layer.update({"TimeIntegration": timing,
+                  "Snapshots": {"time_first": 0.0, "delta_time": float(snapshot_interval)},
+                  "Statistics": {"delta_time": float(statistics_interval)}, **sections})
+    return layer
+
+
+def dark_matter_ic(positions, velocities, masses, softening: float, parameters: dict,
+                   units: UnitSystem = DIMENSIONLESS_UNITS) -> SceneIC:
+    """A :class:`SceneIC` of dark-matter particles (IDs 1..N in input order), all with the
+    Plummer-equivalent ``softening``."""
+    n = len(positions)
+    particles = Particles.from_arrays(positions, velocities, masses,
+                                      part_type=np.full(n, DARK_MATTER, np.int8),
+                                      softening=softening)
+    return SceneIC(particles=particles, units=units, parameters=parameters)
+
+
+def check_positive(scene: str, option: str, value) -> float:
+    """``value`` as a float, or an error naming the scene's option."""
+    value = float(value)
+    if not value > 0:
+        raise ValueError(f"{scene}: {option} must be positive, got {value!r}")
+    return value
+
+
+def check_count(scene: str, value, minimum: int = 2) -> int:
+    """A particle count of at least ``minimum``, or an error naming ``--n-particles``."""
+    value = int(value)
+    if value < minimum:
+        raise ValueError(f"{scene}: --n-particles must be at least {minimum}, got {value}")
+    return value
 
 
 # The scene modules import SceneIC and the helpers above from this package, so they are

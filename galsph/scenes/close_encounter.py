@@ -37,12 +37,11 @@ from __future__ import annotations
 import numpy as np
 
 from galsph.analysis import profiles
-from galsph.scenes import options_from_args
-from galsph.scenes.cold_collapse import (check_count, check_positive, dark_matter_ic,
-                                         energy_metrics, nbody_parameter_layer, read_dark_matter,
-                                         timestep_metrics)
-from galsph.scenes.plummer import (HENON_SCALE_RADIUS, half_mass_crossing_time,
-                                   sample_plummer, velocity_dispersion_squared)
+from galsph.scenes import check_count, check_positive, dark_matter_ic, options_from_args
+from galsph.scenes.cold_collapse import (energy_metrics, nbody_parameter_layer,
+                                         read_dark_matter, timestep_metrics)
+from galsph.scenes.plummer import (half_mass_crossing_time, henon_sphere_with,
+                                   velocity_dispersion_squared)
 
 NAME = "close_encounter"
 DESCRIPTION = ("two massive particles on a softened close encounter (b = eps/10) through a "
@@ -129,16 +128,13 @@ def make_ic(*, n_particles: int = DEFAULT_N_PARTICLES, seed: int = 0,
     impact_ratio = float(impact_ratio)
     if not impact_ratio >= 0:
         raise ValueError(f"{NAME}: --impact-ratio must be >= 0, got {impact_ratio!r}")
-    positions, velocities, masses = sample_plummer(n_particles, seed=seed,
-                                                   scale=HENON_SCALE_RADIUS)
     half_b = 0.5 * impact_ratio * softening
     speed = 0.5 * speed_ratio * central_dispersion()
     # symmetric about the origin with opposite velocities: the centre of mass stays at rest
-    perturber_positions = np.array([[-START_OFFSET, -half_b, 0.0], [START_OFFSET, half_b, 0.0]])
-    perturber_velocities = np.array([[speed, 0.0, 0.0], [-speed, 0.0, 0.0]])
-    return dark_matter_ic(np.vstack((positions, perturber_positions)),
-                          np.vstack((velocities, perturber_velocities)),
-                          np.concatenate((masses, np.full(2, perturber_mass))), softening,
+    positions, velocities, masses = henon_sphere_with(
+        n_particles, seed, np.array([[-START_OFFSET, -half_b, 0.0], [START_OFFSET, half_b, 0.0]]),
+        np.array([[speed, 0.0, 0.0], [-speed, 0.0, 0.0]]), np.full(2, perturber_mass))
+    return dark_matter_ic(positions, velocities, masses, softening,
                           recommended_parameters(softening))
 
 

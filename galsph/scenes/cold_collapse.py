@@ -50,16 +50,13 @@ import h5py
 import numpy as np
 
 from galsph.analysis import profiles
-from galsph.particles import DARK_MATTER, Particles
-from galsph.scenes import SceneIC, isotropic_directions, options_from_args, unit_system_layer
-from galsph.units import UnitSystem
+from galsph.scenes import (DIMENSIONLESS_UNITS, SceneIC, check_count, check_positive,
+                           dark_matter_ic, isotropic_directions, options_from_args,
+                           run_parameter_layer)
 
 NAME = "cold_collapse"
 DESCRIPTION = "cold uniform sphere (M = R = 1, at rest) collapsing, N-body units, to 1.5 t_ff"
 PHYSICS = {"gravity": "isolated", "hydro": "off", "cosmology": "off"}
-
-NBODY_UNITS = UnitSystem(1.0, 1.0, 1.0, 1.0)
-"""SWIFT's idealised-test convention: cgs units of 1 and G = 1."""
 
 MASS = 1.0
 RADIUS = 1.0
@@ -88,31 +85,9 @@ def nbody_parameter_layer(time_end: float, dt_max: float, statistics_interval: f
                           snapshot_interval: float, softening: float,
                           eta: float = CODE_DEFAULT_ETA) -> dict:
     """The parameter layer of an N-body run in G = 1 units with one dark-matter softening."""
-    layer = unit_system_layer(NBODY_UNITS, explicit_G=True)
-    layer.update({
-        "TimeIntegration": {"time_begin": 0.0, "time_end": float(time_end),
-                            "dt_max": float(dt_max), "eta": float(eta)},
-        "Snapshots": {"time_first": 0.0, "delta_time": float(snapshot_interval)},
-        "Statistics": {"delta_time": float(statistics_interval)},
-        "Gravity": {"softening_dm": float(softening)},
-    })
-    return layer
-
-
-def check_positive(scene: str, option: str, value) -> float:
-    """``value`` as a float, or an error naming the scene's option."""
-    value = float(value)
-    if not value > 0:
-        raise ValueError(f"{scene}: {option} must be positive, got {value!r}")
-    return value
-
-
-def check_count(scene: str, value, minimum: int = 2) -> int:
-    """A particle count of at least ``minimum``, or an error naming ``--n-particles``."""
-    value = int(value)
-    if value < minimum:
-        raise ValueError(f"{scene}: --n-particles must be at least {minimum}, got {value}")
-    return value
+    return run_parameter_layer(DIMENSIONLESS_UNITS, True, time_end, dt_max, snapshot_interval,
+                               statistics_interval, eta,
+                               Gravity={"softening_dm": float(softening)})
 
 
 def timestep_metrics(outdir) -> dict:
@@ -158,15 +133,6 @@ def lagrangian_radius(positions, masses, centre, fraction: float = 0.5) -> float
     cumulative = np.cumsum(masses[order])
     k = int(np.searchsorted(cumulative, fraction * cumulative[-1]))
     return float(radius[order][min(k, len(radius) - 1)])
-
-
-def dark_matter_ic(positions, velocities, masses, softening: float, parameters: dict) -> SceneIC:
-    """A :class:`SceneIC` of dark-matter particles (IDs 1..N in input order) in N-body units."""
-    n = len(positions)
-    particles = Particles.from_arrays(positions, velocities, masses,
-                                      part_type=np.full(n, DARK_MATTER, np.int8),
-                                      softening=softening)
-    return SceneIC(particles=particles, units=NBODY_UNITS, parameters=parameters)
 
 
 # --- the scene ---

@@ -47,9 +47,8 @@ from __future__ import annotations
 import numpy as np
 
 from galsph.analysis import profiles
-from galsph.scenes import options_from_args
-from galsph.scenes.cold_collapse import (CODE_DEFAULT_ETA, check_count, check_positive,
-                                         dark_matter_ic, energy_metrics, lagrangian_radius,
+from galsph.scenes import check_count, check_positive, dark_matter_ic, options_from_args
+from galsph.scenes.cold_collapse import (CODE_DEFAULT_ETA, energy_metrics, lagrangian_radius,
                                          nbody_parameter_layer, read_dark_matter,
                                          timestep_metrics)
 from galsph.scenes.plummer import half_mass_crossing_time, recommended_softening, sample_plummer

@@ -101,8 +101,8 @@ import numpy as np
 
 from galsph.analysis import profiles
 from galsph.particles import GAS, Particles
-from galsph.scenes import SceneIC, isotropic_directions, options_from_args, unit_system_layer
-from galsph.units import UnitSystem
+from galsph.scenes import (DIMENSIONLESS_UNITS, SceneIC, isotropic_directions, options_from_args,
+                           run_parameter_layer)
 
 NAME = "evrard"
 DESCRIPTION = "Evrard (1988) collapse of a cold rho ~ 1/r gas sphere, G = M = R = 1, u = 0.05"
@@ -146,9 +146,6 @@ STATISTICS_INTERVAL = 0.01
 COMPARISON_TIME = 0.8
 PROFILE_RANGE = (0.05, 0.8)
 PROFILE_BINS = 50
-
-DIMENSIONLESS_UNITS = UnitSystem(1.0, 1.0, 1.0, 1.0)
-"""SWIFT's idealised-test convention: cgs units of 1 and G = 1."""
 
 REFERENCE_MODULE = "galsph.references"
 
@@ -272,17 +269,11 @@ def recommended_parameters(n_particles: int = DEFAULT_N_PARTICLES,
                            softening: float | None = None) -> dict:
     """The parameter layer of an Evrard run (see the module docstring)."""
     eps = recommended_softening(n_particles) if softening is None else float(softening)
-    layer = unit_system_layer(DIMENSIONLESS_UNITS, explicit_G=True)
-    layer.update({
-        "TimeIntegration": {"time_begin": 0.0, "time_end": TIME_END, "dt_max": DT_MAX},
-        "Snapshots": {"time_first": 0.0, "delta_time": SNAPSHOT_INTERVAL},
-        "Statistics": {"delta_time": STATISTICS_INTERVAL},
-        "Gravity": {"softening_gas": eps},
-        "SPH": {"kernel": "cubic_spline", "gamma": GAMMA,
-                "neighbours": recommended_neighbours(n_particles),
-                "viscosity_switch": "cullen_dehnen"},
-    })
-    return layer
+    return run_parameter_layer(DIMENSIONLESS_UNITS, True, TIME_END, DT_MAX, SNAPSHOT_INTERVAL,
+                               STATISTICS_INTERVAL, Gravity={"softening_gas": eps},
+                               SPH={"kernel": "cubic_spline", "gamma": GAMMA,
+                                    "neighbours": recommended_neighbours(n_particles),
+                                    "viscosity_switch": "cullen_dehnen"})
 
 
 # --- the scene interface (galsph.scenes) ---

@@ -83,7 +83,7 @@ import numpy as np
 from scipy import integrate, interpolate
 
 from galsph.particles import DARK_MATTER, GAS, Particles
-from galsph.scenes import SceneIC, isotropic_directions, options_from_args, unit_system_layer
+from galsph.scenes import SceneIC, isotropic_directions, options_from_args, run_parameter_layer
 from galsph.units import (BOLTZMANN_ERG_K, GYR_IN_S, KPC_IN_CM, MEAN_MOLECULAR_WEIGHT,
                           MSUN_IN_G, PROTON_MASS_G, UnitSystem)
 
@@ -396,13 +396,8 @@ def recommended_parameters(units: UnitSystem | None = None, softening_gas: float
     """The parameter layer of a 1-Gyr halo run (module docstring)."""
     units = UnitSystem() if units is None else units
     gyr = GYR_IN_S / units.time_cgs
-    layer = unit_system_layer(units, explicit_G=False)
-    layer.update({
-        "TimeIntegration": {"time_begin": 0.0, "time_end": gyr, "dt_max": gyr / 256},
-        "Snapshots": {"time_first": 0.0, "delta_time": gyr / 10},
-        "Statistics": {"delta_time": gyr / 100},
-        "SPH": {"kernel": "cubic_spline", "gamma": GAMMA},
-    })
+    layer = run_parameter_layer(units, False, gyr, gyr / 256, gyr / 10, gyr / 100,
+                                SPH={"kernel": "cubic_spline", "gamma": GAMMA})
     gravity = {}
     if softening_gas is not None:
         gravity["softening_gas"] = float(softening_gas)

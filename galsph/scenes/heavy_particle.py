@@ -40,12 +40,11 @@ from __future__ import annotations
 import numpy as np
 
 from galsph.analysis import profiles
-from galsph.scenes import options_from_args
-from galsph.scenes.cold_collapse import (CODE_DEFAULT_ETA, check_count, check_positive,
-                                         dark_matter_ic, energy_metrics, nbody_parameter_layer, read_dark_matter,
-                                         timestep_metrics)
-from galsph.scenes.plummer import (HENON_SCALE_RADIUS, half_mass_crossing_time,
-                                   recommended_softening, sample_plummer)
+from galsph.scenes import check_count, check_positive, dark_matter_ic, options_from_args
+from galsph.scenes.cold_collapse import (CODE_DEFAULT_ETA, energy_metrics, nbody_parameter_layer,
+                                         read_dark_matter, timestep_metrics)
+from galsph.scenes.plummer import (half_mass_crossing_time, henon_sphere_with,
+                                   recommended_softening)
 
 NAME = "heavy_particle"
 DESCRIPTION = ("Plummer sphere with one particle 1e4 times heavier than the others at its "
@@ -104,18 +103,17 @@ def make_ic(*, n_particles: int = DEFAULT_N_PARTICLES, seed: int = 0,
     offset : float
         x position of the heavy particle.
     softening : float or None
-        Plummer-equivalent softening; ``None``: :func:`galsph.scenes.plummer.recommended_softening`.
+        Plummer-equivalent softening; ``None``:
+        :func:`galsph.scenes.plummer.recommended_softening`.
     """
     n_particles = check_count(NAME, n_particles)
     mass_ratio = check_positive(NAME, "--mass-ratio", mass_ratio)
     softening = recommended_softening(n_particles) if softening is None else softening
     softening = check_positive(NAME, "--softening", softening)
-    positions, velocities, masses = sample_plummer(n_particles, seed=seed,
-                                                   scale=HENON_SCALE_RADIUS)
-    heavy = np.array([[float(offset), 0.0, 0.0]])
-    return dark_matter_ic(np.vstack((positions, heavy)),
-                          np.vstack((velocities, np.zeros((1, 3)))),
-                          np.concatenate((masses, [mass_ratio / n_particles])), softening,
+    positions, velocities, masses = henon_sphere_with(
+        n_particles, seed, np.array([[float(offset), 0.0, 0.0]]), np.zeros((1, 3)),
+        [mass_ratio / n_particles])
+    return dark_matter_ic(positions, velocities, masses, softening,
                           recommended_parameters(softening))
 
 

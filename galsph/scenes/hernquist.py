@@ -54,8 +54,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from galsph.particles import DARK_MATTER, Particles
-from galsph.scenes import SceneIC, isotropic_directions, options_from_args, unit_system_layer
+from galsph.scenes import (SceneIC, dark_matter_ic, isotropic_directions, options_from_args,
+                           run_parameter_layer)
 from galsph.units import KPC_IN_CM, MSUN_IN_G, UnitSystem
 
 NAME = "hernquist"
@@ -263,15 +263,10 @@ def recommended_parameters(units: UnitSystem, mass: float, scale: float,
                            softening: float) -> dict:
     """The parameter layer of a Hernquist run; ``mass``, ``scale``, ``softening`` in ``units``."""
     t_cross = half_mass_crossing_time(mass, scale, units.G)
-    layer = unit_system_layer(units, explicit_G=False)
-    layer.update({
-        "TimeIntegration": {"time_begin": 0.0, "time_end": RUN_CROSSING_TIMES * t_cross,
-                            "dt_max": t_cross / DT_MAX_PER_CROSSING_TIME},
-        "Snapshots": {"time_first": 0.0, "delta_time": t_cross},
-        "Statistics": {"delta_time": t_cross / STATISTICS_PER_CROSSING_TIME},
-        "Gravity": {"softening_dm": float(softening)},
-    })
-    return layer
+    return run_parameter_layer(units, False, RUN_CROSSING_TIMES * t_cross,
+                               t_cross / DT_MAX_PER_CROSSING_TIME, t_cross,
+                               t_cross / STATISTICS_PER_CROSSING_TIME,
+                               Gravity={"softening_dm": float(softening)})
 
 
 def add_arguments(parser) -> None:
@@ -335,11 +330,8 @@ def make_ic(*, n_particles: int = DEFAULT_N_PARTICLES, seed: int = 0,
         eps = float(softening) * kpc_internal
     positions, velocities, masses = sample_hernquist(n_particles, seed=seed, mass=mass_internal,
                                                      scale=scale, G=units.G, r_max=float(r_max))
-    particles = Particles.from_arrays(positions, velocities, masses,
-                                      part_type=np.full(n_particles, DARK_MATTER, np.int8),
-                                      softening=eps)
-    return SceneIC(particles=particles, units=units,
-                   parameters=recommended_parameters(units, mass_internal, scale, eps))
+    return dark_matter_ic(positions, velocities, masses, eps,
+                          recommended_parameters(units, mass_internal, scale, eps), units)
 
 
 def make_ic_from_args(args) -> SceneIC:

@@ -32,9 +32,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from galsph.particles import DARK_MATTER, Particles
-from galsph.scenes import SceneIC, isotropic_directions, options_from_args, unit_system_layer
-from galsph.units import UnitSystem
+from galsph.scenes import (DIMENSIONLESS_UNITS, SceneIC, check_count, check_positive,
+                           dark_matter_ic, isotropic_directions, options_from_args,
+                           run_parameter_layer)
 
 NAME = "plummer"
 DESCRIPTION = "Plummer sphere in equilibrium (isotropic DF), N-body units G = M = 1, E = -1/4"
@@ -50,8 +50,8 @@ RUN_CROSSING_TIMES = 10.0
 DT_MAX_PER_CROSSING_TIME = 64
 STATISTICS_PER_CROSSING_TIME = 10
 
-NBODY_UNITS = UnitSystem(1.0, 1.0, 1.0, 1.0)
-"""SWIFT's idealised-test convention: cgs units of 1 and G = 1."""
+NBODY_UNITS = DIMENSIONLESS_UNITS
+"""Henon units are the idealised tests' cgs units of 1 with G = 1."""
 
 
 def sample_plummer(n: int, seed: int = 0, mass: float = 1.0, scale: float = 1.0, G: float = 1.0,
@@ -85,6 +85,17 @@ def sample_plummer(n: int, seed: int = 0, mass: float = 1.0, scale: float = 1.0,
     positions -= np.average(positions, axis=0, weights=masses)
     velocities -= np.average(velocities, axis=0, weights=masses)
     return positions, velocities, masses
+
+
+def henon_sphere_with(n_particles: int, seed: int, positions, velocities, masses):
+    """A Henon-unit Plummer sphere of ``n_particles`` (masses 1 / N, :func:`sample_plummer`)
+    followed by the given extra particles: positions, velocities and masses, concatenated.
+
+    The extreme-gravity scenes that add perturbers to a Plummer halo build their IC with it."""
+    halo_positions, halo_velocities, halo_masses = sample_plummer(n_particles, seed=seed,
+                                                                  scale=HENON_SCALE_RADIUS)
+    return (np.vstack((halo_positions, positions)), np.vstack((halo_velocities, velocities)),
+            np.concatenate((halo_masses, masses)))
 
 
 # --- analytic profile (Plummer 1911; Binney & Tremaine 2008, §2.2.2(b) and §4.3.3(a)) ---
@@ -159,15 +170,10 @@ def recommended_parameters(n_particles: int = DEFAULT_N_PARTICLES,
     """The parameter layer of a Henon-unit Plummer run (see the module docstring)."""
     t_cross = half_mass_crossing_time()
     eps = recommended_softening(n_particles) if softening is None else float(softening)
-    layer = unit_system_layer(NBODY_UNITS, explicit_G=True)
-    layer.update({
-        "TimeIntegration": {"time_begin": 0.0, "time_end": RUN_CROSSING_TIMES * t_cross,
-                            "dt_max": t_cross / DT_MAX_PER_CROSSING_TIME},
-        "Snapshots": {"time_first": 0.0, "delta_time": t_cross},
-        "Statistics": {"delta_time": t_cross / STATISTICS_PER_CROSSING_TIME},
-        "Gravity": {"softening_dm": eps},
-    })
-    return layer
+    return run_parameter_layer(NBODY_UNITS, True, RUN_CROSSING_TIMES * t_cross,
+                               t_cross / DT_MAX_PER_CROSSING_TIME, t_cross,
+                               t_cross / STATISTICS_PER_CROSSING_TIME,
+                               Gravity={"softening_dm": eps})
 
 
 # --- the scene interface (galsph.scenes) ---
@@ -196,19 +202,13 @@ def make_ic(*, n_particles: int = DEFAULT_N_PARTICLES, seed: int = 0,
     softening : float or None
         Plummer-equivalent softening; ``None``: :func:`recommended_softening`.
     """
-    n_particles = int(n_particles)
-    if n_particles < 2:
-        raise ValueError(f"plummer: --n-particles must be at least 2, got {n_particles}")
-    eps = recommended_softening(n_particles) if softening is None else float(softening)
-    if not eps > 0:
-        raise ValueError(f"plummer: --softening must be positive, got {eps!r}")
+    n_particles = check_count(NAME, n_particles)
+    eps = recommended_softening(n_particles) if softening is None else softening
+    eps = check_positive(NAME, "--softening", eps)
     positions, velocities, masses = sample_plummer(n_particles, seed=seed, mass=1.0,
                                                    scale=HENON_SCALE_RADIUS, G=1.0)
-    particles = Particles.from_arrays(positions, velocities, masses,
-                                      part_type=np.full(n_particles, DARK_MATTER, np.int8),
-                                      softening=eps)
-    return SceneIC(particles=particles, units=NBODY_UNITS,
-                   parameters=recommended_parameters(n_particles, eps))
+    return dark_matter_ic(positions, velocities, masses, eps,
+                          recommended_parameters(n_particles, eps), NBODY_UNITS)
 
 
 def make_ic_from_args(args) -> SceneIC:
