@@ -71,8 +71,9 @@ At n = 48, h_post = 0.023 and the shell is 0.07 < r < 0.16; below n ~ 24 it is e
 
 Options (``galsph ic noh``): ``-n/--resolution`` (48), ``--gamma`` (5/3).
 
-Dependencies: :mod:`galsph.analysis.profiles`, :mod:`galsph.scenes.sod` (shared hydro-scene
-helpers); the reference :mod:`galsph.references.noh` is imported only by :func:`compare`.
+Dependencies: :mod:`galsph.scenes.sod` (shared hydro-scene helpers, which read the run with
+:mod:`galsph.analysis.profiles`); the reference :mod:`galsph.references.noh` is imported only by
+:func:`compare`.
 """
 
 from __future__ import annotations
@@ -81,11 +82,10 @@ import importlib
 
 import numpy as np
 
-from galsph.analysis import profiles
-from galsph.particles import GAS, Particles
 from galsph.scenes import SceneIC, options_from_args
-from galsph.scenes.sod import (DIMENSIONLESS_UNITS, check_gamma, cubic_lattice, energy_error_max,
-                               hydro_parameter_layer, smoothing_length_guess, front_position)
+from galsph.scenes.sod import (centred_cube_lattice, check_gamma, front_position, gas_ic,
+                               hydro_parameter_layer, read_run_end, run_end_metrics,
+                               smoothing_length_guess)
 
 NAME = "noh"
 DESCRIPTION = "Noh implosion: cold uniform gas falling at unit speed onto the centre of a " \
@@ -143,21 +143,13 @@ def make_ic(*, resolution: int = DEFAULT_RESOLUTION, gamma: float = GAMMA) -> Sc
         Adiabatic index.
     """
     gamma = check_gamma(NAME, gamma)
-    resolution = int(resolution)
-    if resolution < 4 or resolution % 2:
-        raise ValueError(f"noh: --resolution must be an even number >= 4 (the centre is a "
-                         f"lattice-cell corner), got {resolution}")
-    d = BOX_SIZE / resolution
-    positions = cubic_lattice((resolution,) * 3, d)
+    positions, d = centred_cube_lattice(NAME, resolution, BOX_SIZE)
     offset = positions - centre()
     velocities = -SPEED * offset / np.sqrt(np.sum(offset ** 2, axis=1))[:, None]
-    n = len(positions)
     mass = DENSITY * d ** 3
-    particles = Particles.from_arrays(
-        positions, velocities, mass, part_type=np.full(n, GAS, np.int8), softening=d,
-        InternalEnergy=INTERNAL_ENERGY, SmoothingLength=smoothing_length_guess(DENSITY, mass))
-    return SceneIC(particles=particles, units=DIMENSIONLESS_UNITS,
-                   parameters=recommended_parameters(gamma), box_size=np.full(3, BOX_SIZE))
+    return gas_ic(positions, velocities, mass, d, INTERNAL_ENERGY,
+                  smoothing_length_guess(DENSITY, mass), recommended_parameters(gamma),
+                  np.full(3, BOX_SIZE))
 
 
 def make_ic_from_args(args) -> SceneIC:
@@ -175,11 +167,9 @@ def compare(outdir) -> dict:
     ``snapshot``, ``gamma``, ``n_gas``, ``run_time_end``.
     """
     reference = importlib.import_module(REFERENCE_MODULE)
-    statistics = profiles.read_statistics(outdir)
-    snapshot_path, snapshot_time = profiles.snapshot_closest_to(outdir, TIME_END)
-    gas = profiles.read_gas(snapshot_path)
+    run = read_run_end(outdir, TIME_END)
+    gas, snapshot_time = run.gas, run.snapshot_time
     gamma = gas["gamma"]
-    n_gas = len(gas["Masses"])
     mass = float(gas["Masses"][0])
     plateau = float(reference.noh_post_shock_density(gamma, DENSITY, 3))
     h_post = float(smoothing_length_guess(plateau, mass))
@@ -207,7 +197,4 @@ def compare(outdir) -> dict:
             "post_shock_density_error": sph_mean / plateau - 1.0,
             "shell_inner": inner, "shell_outer": outer, "shell_particles": count,
             "shock_radius": measured_shock, "shock_radius_exact": shock_exact,
-            "energy_error_max": energy_error_max(statistics),
-            "snapshot_time": float(snapshot_time), "snapshot": str(snapshot_path),
-            "gamma": float(gamma), "n_gas": int(n_gas),
-            "run_time_end": float(statistics["time"][-1])}
+            **run_end_metrics(run)}

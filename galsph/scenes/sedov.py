@@ -80,11 +80,10 @@ import importlib
 import numpy as np
 
 from galsph.analysis import profiles
-from galsph.particles import GAS, Particles
-from galsph.scenes import SceneIC, options_from_args
-from galsph.scenes.sod import (DIMENSIONLESS_UNITS, binned_l1, check_gamma, cubic_lattice,
-                               energy_error_max, front_position, hydro_parameter_layer,
-                               smoothing_length_guess)
+from galsph.scenes import SceneIC, check_positive, options_from_args
+from galsph.scenes.sod import (binned_l1, centred_cube_lattice, check_gamma, cubic_lattice,
+                               front_position, gas_ic, hydro_parameter_layer, read_run_end,
+                               run_end_metrics, smoothing_length_guess)
 from galsph.sph.kernels import KERNELS
 
 NAME = "sedov"
@@ -158,27 +157,16 @@ def make_ic(*, resolution: int = DEFAULT_RESOLUTION, gamma: float = GAMMA,
         Blast energy E.
     """
     gamma = check_gamma(NAME, gamma)
-    resolution = int(resolution)
-    if resolution < 4 or resolution % 2:
-        raise ValueError(f"sedov: --resolution must be an even number >= 4 (the centre is a "
-                         f"lattice-cell corner), got {resolution}")
-    energy = float(energy)
-    if not energy > 0:
-        raise ValueError(f"sedov: --energy must be positive, got {energy!r}")
-    d = BOX_SIZE / resolution
-    positions = cubic_lattice((resolution,) * 3, d)
-    n = len(positions)
+    positions, d = centred_cube_lattice(NAME, resolution, BOX_SIZE)
+    energy = check_positive(NAME, "--energy", energy)
     mass = DENSITY * d ** 3
     support = float(smoothing_length_guess(DENSITY, mass))
     weights = deposit_weights(positions, support)
     blast_mass = mass * np.count_nonzero(weights > 0)
     u_ambient = AMBIENT_FRACTION * energy / blast_mass
-    particles = Particles.from_arrays(
-        positions, np.zeros_like(positions), mass, part_type=np.full(n, GAS, np.int8),
-        softening=d, InternalEnergy=u_ambient + energy * weights / mass,
-        SmoothingLength=support)
-    return SceneIC(particles=particles, units=DIMENSIONLESS_UNITS,
-                   parameters=recommended_parameters(gamma), box_size=np.full(3, BOX_SIZE))
+    return gas_ic(positions, np.zeros_like(positions), mass, d,
+                  u_ambient + energy * weights / mass, support, recommended_parameters(gamma),
+                  np.full(3, BOX_SIZE))
 
 
 def make_ic_from_args(args) -> SceneIC:
@@ -214,9 +202,8 @@ def compare(outdir, energy: float = ENERGY) -> dict:
     ``n_gas``, ``run_time_end``.
     """
     reference = importlib.import_module(REFERENCE_MODULE)
-    statistics = profiles.read_statistics(outdir)
-    snapshot_path, snapshot_time = profiles.snapshot_closest_to(outdir, TIME_END)
-    gas = profiles.read_gas(snapshot_path)
+    run = read_run_end(outdir, TIME_END)
+    gas, snapshot_time = run.gas, run.snapshot_time
     gamma = gas["gamma"]
     n_gas = len(gas["Masses"])
     resolution = int(round(n_gas ** (1.0 / 3.0)))
@@ -241,7 +228,4 @@ def compare(outdir, energy: float = ENERGY) -> dict:
             "peak_density": peak,
             "peak_density_exact": (gamma + 1.0) / (gamma - 1.0) * DENSITY,
             "L1_rho": binned_l1(radius[near], gas["Density"][near], rho_exact, l1_edges),
-            "energy_error_max": energy_error_max(statistics),
-            "snapshot_time": float(snapshot_time), "snapshot": str(snapshot_path),
-            "gamma": float(gamma), "n_gas": int(n_gas),
-            "run_time_end": float(statistics["time"][-1])}
+            **run_end_metrics(run)}

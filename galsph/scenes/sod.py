@@ -111,13 +111,13 @@ from __future__ import annotations
 
 import importlib
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
 from galsph.analysis import profiles
 from galsph.particles import GAS, Particles
-from galsph.scenes import SceneIC, options_from_args, unit_system_layer
-from galsph.units import UnitSystem
+from galsph.scenes import DIMENSIONLESS_UNITS, SceneIC, options_from_args, run_parameter_layer
 
 NAME = "sod"
 DESCRIPTION = "Sod shock tube (rho 1 : 0.125, P 1 : 0.1) in a 3D periodic tube, hydro only"
@@ -145,7 +145,6 @@ STATISTICS_INTERVAL = 0.01
 TUBE_KERNEL = "wendland_c4"
 """Kernel of the tube scenes (module docstring: the cubic spline's plateaus do not converge)."""
 
-DIMENSIONLESS_UNITS = UnitSystem(1.0, 1.0, 1.0, 1.0)
 """Cgs units of 1 and G = 1 (SWIFT's idealised-test convention)."""
 
 REFERENCE_MODULE = "galsph.references.riemann"
@@ -180,16 +179,33 @@ def hydro_parameter_layer(gamma: float, time_end: float, dt_max: float,
                           snapshot_interval: float, statistics_interval: float,
                           kernel: str = "cubic_spline") -> dict:
     """The parameter layer of a periodic, dimensionless hydro-only scene."""
-    layer = unit_system_layer(DIMENSIONLESS_UNITS, explicit_G=True)
-    layer.update({
-        "TimeIntegration": {"time_begin": 0.0, "time_end": float(time_end),
-                            "dt_max": float(dt_max)},
-        "Snapshots": {"time_first": 0.0, "delta_time": float(snapshot_interval)},
-        "Statistics": {"delta_time": float(statistics_interval)},
-        "InitialConditions": {"periodic": 1},
-        "SPH": {"kernel": kernel, "gamma": float(gamma)},
-    })
-    return layer
+    return run_parameter_layer(DIMENSIONLESS_UNITS, True, time_end, dt_max, snapshot_interval,
+                               statistics_interval, InitialConditions={"periodic": 1},
+                               SPH={"kernel": kernel, "gamma": float(gamma)})
+
+
+def centred_cube_lattice(scene: str, resolution: int, box_size: float):
+    """``resolution^3`` lattice points filling the periodic cube of side ``box_size``, and their
+    spacing; ``resolution`` must be even and >= 4, so that the cube's centre is a lattice-cell
+    corner (the Sedov and Noh scenes converge on it)."""
+    resolution = int(resolution)
+    if resolution < 4 or resolution % 2:
+        raise ValueError(f"{scene}: --resolution must be an even number >= 4 (the centre is a "
+                         f"lattice-cell corner), got {resolution}")
+    spacing = box_size / resolution
+    return cubic_lattice((resolution,) * 3, spacing), spacing
+
+
+def gas_ic(positions, velocities, mass: float, softening: float, internal_energy,
+           smoothing_length, parameters: dict, box_size) -> SceneIC:
+    """A :class:`SceneIC` of equal-mass gas (IDs 1..N in input order) in a periodic box, in
+    :data:`galsph.scenes.DIMENSIONLESS_UNITS`."""
+    n = len(positions)
+    particles = Particles.from_arrays(
+        positions, velocities, mass, part_type=np.full(n, GAS, np.int8), softening=softening,
+        InternalEnergy=internal_energy, SmoothingLength=smoothing_length)
+    return SceneIC(particles=particles, units=DIMENSIONLESS_UNITS, parameters=parameters,
+                   box_size=box_size)
 
 
 def check_gamma(scene: str, gamma: float) -> float:
@@ -206,6 +222,32 @@ def energy_error_max(statistics: dict) -> float:
     if e_total.size == 0:
         raise ValueError("statistics.txt has no rows")
     return float(np.max(np.abs(e_total - e_total[0])) / abs(e_total[0]))
+
+
+class RunEnd(NamedTuple):
+    """A finished run as a comparison reads it (:func:`read_run_end`)."""
+
+    statistics: dict
+    snapshot_path: object
+    snapshot_time: float
+    gas: dict
+
+
+def read_run_end(outdir, time: float) -> RunEnd:
+    """``statistics.txt`` of the run in ``outdir`` and the gas of its snapshot closest to
+    ``time``."""
+    statistics = profiles.read_statistics(outdir)
+    snapshot_path, snapshot_time = profiles.snapshot_closest_to(outdir, time)
+    return RunEnd(statistics, snapshot_path, snapshot_time, profiles.read_gas(snapshot_path))
+
+
+def run_end_metrics(run: RunEnd) -> dict:
+    """The keys every hydro comparison ends with: ``energy_error_max``, ``snapshot_time``,
+    ``snapshot``, ``gamma``, ``n_gas``, ``run_time_end``."""
+    return {"energy_error_max": energy_error_max(run.statistics),
+            "snapshot_time": float(run.snapshot_time), "snapshot": str(run.snapshot_path),
+            "gamma": float(run.gas["gamma"]), "n_gas": int(len(run.gas["Masses"])),
+            "run_time_end": float(run.statistics["time"][-1])}
 
 
 # --- the tube ---
@@ -262,8 +304,9 @@ def tube_layout(scene: str, rho_left: float, rho_right: float, resolution: int) 
                       particle_mass=dense * d ** 3)
 
 
-def tube_particles(scene: str, left, right, gamma: float, resolution: int):
-    """The particles of the mirrored tube and its layout.
+def tube_ic(scene: str, left, right, gamma: float, resolution: int,
+            parameters: dict) -> SceneIC:
+    """The mirrored tube's initial conditions, with the scene's ``parameters``.
 
     Parameters
     ----------
@@ -289,13 +332,9 @@ def tube_particles(scene: str, left, right, gamma: float, resolution: int):
     positions, velocities, density, pressure = (np.concatenate(column)
                                                 for column in zip(*pieces))
     mass = layout.particle_mass
-    n = len(positions)
-    particles = Particles.from_arrays(
-        positions, velocities, mass, part_type=np.full(n, GAS, np.int8),
-        softening=min(layout.spacing_left, layout.spacing_right),
-        InternalEnergy=internal_energy_from_pressure(pressure, density, gamma),
-        SmoothingLength=smoothing_length_guess(density, mass))
-    return particles, layout
+    return gas_ic(positions, velocities, mass, min(layout.spacing_left, layout.spacing_right),
+                  internal_energy_from_pressure(pressure, density, gamma),
+                  smoothing_length_guess(density, mass), parameters, layout.box_size)
 
 
 def fold_tube(x, v_x, centre: float = 1.0):
@@ -307,9 +346,8 @@ def fold_tube(x, v_x, centre: float = 1.0):
 def compare_tube(scene: str, outdir, left, right, time: float) -> dict:
     """Metrics of a tube run against the exact Riemann solution (see :mod:`galsph.scenes.sod`)."""
     riemann = importlib.import_module(REFERENCE_MODULE)
-    statistics = profiles.read_statistics(outdir)
-    snapshot_path, snapshot_time = profiles.snapshot_closest_to(outdir, time)
-    gas = profiles.read_gas(snapshot_path)
+    run = read_run_end(outdir, time)
+    gas, snapshot_time = run.gas, run.snapshot_time
     gamma = gas["gamma"]
     x, v_x = fold_tube(gas["Coordinates"][:, 0], gas["Velocities"][:, 0])
     rho = gas["Density"]
@@ -343,10 +381,7 @@ def compare_tube(scene: str, outdir, left, right, time: float) -> dict:
             "shock_position_relative_error": (density_shock - exact_shock) / travelled,
             "shock_position_velocity": velocity_shock,
             "shock_position_velocity_relative_error": (velocity_shock - exact_shock) / travelled,
-            "energy_error_max": energy_error_max(statistics),
-            "snapshot_time": float(snapshot_time), "snapshot": str(snapshot_path),
-            "gamma": float(gamma), "n_gas": int(len(x)),
-            "run_time_end": float(statistics["time"][-1])}
+            **run_end_metrics(run)}
 
 
 def _exact_state(solution, x, t, x0):
@@ -454,9 +489,7 @@ def make_ic(*, resolution: int = DEFAULT_RESOLUTION, gamma: float = GAMMA) -> Sc
     gamma : float
         Adiabatic index.
     """
-    particles, layout = tube_particles(NAME, LEFT, RIGHT, gamma, resolution)
-    return SceneIC(particles=particles, units=DIMENSIONLESS_UNITS,
-                   parameters=recommended_parameters(gamma), box_size=layout.box_size)
+    return tube_ic(NAME, LEFT, RIGHT, gamma, resolution, recommended_parameters(gamma))
 
 
 def make_ic_from_args(args) -> SceneIC:

@@ -54,8 +54,7 @@ Dependencies: :mod:`galsph.scenes.sod` (the tube and its comparison); the refere
 from __future__ import annotations
 
 from galsph.scenes import SceneIC, options_from_args
-from galsph.scenes.sod import (DIMENSIONLESS_UNITS, compare_tube, hydro_parameter_layer,
-                               tube_particles, TUBE_KERNEL)
+from galsph.scenes.sod import TUBE_KERNEL, compare_tube, hydro_parameter_layer, tube_ic
 
 NAME = "strong_shock"
 DESCRIPTION = "strong shock tube, Toro test 3 (rho 1 : 1, P 1000 : 0.01), 3D periodic, hydro only"
@@ -98,9 +97,7 @@ def make_ic(*, resolution: int = DEFAULT_RESOLUTION, gamma: float = GAMMA) -> Sc
     gamma : float
         Adiabatic index.
     """
-    particles, layout = tube_particles(NAME, LEFT, RIGHT, gamma, resolution)
-    return SceneIC(particles=particles, units=DIMENSIONLESS_UNITS,
-                   parameters=recommended_parameters(gamma), box_size=layout.box_size)
+    return tube_ic(NAME, LEFT, RIGHT, gamma, resolution, recommended_parameters(gamma))
 
 
 def make_ic_from_args(args) -> SceneIC:
