@@ -55,7 +55,6 @@ import sys
 import tempfile
 from pathlib import Path
 
-import astropy.constants as const
 import h5py
 import matplotlib
 import numpy as np
@@ -66,8 +65,8 @@ from matplotlib.figure import Figure
 
 from galsph.analysis.profiles import DEFAULT_GAMMA, read_gas
 from galsph.analysis.render import AXES, AXIS_NAMES, project
-from galsph.io.snapshot import GYR_IN_S
-from galsph.units import GRAVITATIONAL_CONSTANT_CGS, KM_S_IN_CM_S, KPC_IN_CM, MSUN_IN_G
+from galsph.units import (GRAVITATIONAL_CONSTANT_CGS, GYR_IN_S, KM_S_IN_CM_S, KPC_IN_CM,
+                          MEAN_MOLECULAR_WEIGHT, MSUN_IN_G, gas_temperature)
 
 # pyplot is never used here (figures are Figure objects on the Agg canvas, which needs no
 # display); the default backend is still set to Agg for headless runs, but only when no one has
@@ -76,15 +75,10 @@ if "matplotlib.pyplot" not in sys.modules:
     matplotlib.use("Agg")
 
 QUANTITIES = ("density", "temperature", "velocity")
-MEAN_MOLECULAR_WEIGHT = 0.59
-"""mu of fully ionised primordial gas (X = 0.76, Y = 0.24)."""
 MASS_FRACTION_IN_VIEW = 0.99
 """Default field of view: the square about the centre holding this fraction of the gas mass."""
 LOG_RANGE = 1e6
 """Log colour scales span at most this factor below their maximum."""
-
-PROTON_MASS_G = float(const.m_p.cgs.value)
-BOLTZMANN_ERG_K = float(const.k_B.cgs.value)
 
 SEQUENTIAL_MAP = "inferno"
 DIVERGING_MAP = "RdBu_r"
@@ -199,7 +193,7 @@ def temperature(internal_energy, gamma, units, mu: float = MEAN_MOLECULAR_WEIGHT
         Mean molecular weight; 0.59 for fully ionised primordial gas.
     """
     u_cgs = np.asarray(internal_energy, dtype=np.float64) * units["velocity_cgs"] ** 2
-    return (gamma - 1.0) * mu * PROTON_MASS_G * u_cgs / BOLTZMANN_ERG_K
+    return gas_temperature(u_cgs, gamma, mu)
 
 
 def _time_text(time, units) -> str:

@@ -45,7 +45,6 @@ from __future__ import annotations
 import os
 import tempfile
 
-import astropy.units as u
 import h5py
 import numpy as np
 import yaml
@@ -53,10 +52,9 @@ import yaml
 from galsph.config import flatten_parameters
 from galsph.io.ic import InitialConditions, read_ic
 from galsph.particles import ALL_TYPE_FIELDS, DARK_MATTER, GAS, GAS_FIELDS, Particles
-from galsph.units import UnitSystem
+from galsph.units import GYR_IN_S, UnitSystem
 
 CODE_NAME = b"galsph"
-GYR_IN_S = float(u.Gyr.to(u.s))
 GAS_DATASETS = ("Coordinates", "Velocities", "Masses", "ParticleIDs", "InternalEnergy", "Entropy",
                 "Density", "SmoothingLength", "Potential", "Acceleration", "Softening")
 DM_DATASETS = ("Coordinates", "Velocities", "Masses", "ParticleIDs", "Potential", "Acceleration",
