@@ -1,7 +1,8 @@
 """A 1e4-particle Plummer sphere with the scene's defaults: equilibrium physics (energy
 conserved, virial ratio 2K/|W| ~ 1, Lagrangian radii stay put) over one half-mass crossing time
-in the default run (~11 s of CPU) and over the scene's ten (~100 s) in the slow one. Bounds are
-within 3x of the values measured for seed 42 (in each test's docstring).
+in the default run (~3 s on an idle 2-core machine) and over the scene's ten (23 s, 45 s of
+CPU) in the slow one. Bounds are within 3x of the values measured for seed 42 (in each test's
+docstring).
 """
 
 import h5py
@@ -80,7 +81,7 @@ def test_plummer_equilibrium_over_one_crossing_time(tmp_path):
 
 @pytest.mark.slow
 def test_plummer_equilibrium_over_ten_crossing_times(tmp_path):
-    """The scene's default run (~100 s of CPU on the 2-core machine). Measured (seed 42):
+    """The scene's default run (23 s on an idle 2-core machine). Measured (seed 42):
     |dE/E| 5.1e-5, 2K/|W| 0.991..1.010, radii -0.9 %, +0.9 %, +2.9 %, |p - p0| 3.6e-5."""
     sim, out = run_plummer(tmp_path, 10_000)
     t_cross = plummer.half_mass_crossing_time()

@@ -106,8 +106,8 @@ def test_sound_wave_travels_at_the_sound_speed_short(monkeypatch):
 def test_sound_wave_travels_at_the_sound_speed(monkeypatch, viscosity_alpha):
     """64 per wavelength over one period, with the default viscosity and without (total energy
     is conserved either way: viscosity only turns kinetic into thermal energy). Measured:
-    speed -3.8e-4 and -2.7e-4, energy change 1.6e-4 and 4.9e-5 of the wave's energy (~100 s
-    each on 2 cores)."""
+    speed -3.8e-4 and -2.7e-4, energy change 1.6e-4 and 4.9e-5 of the wave's energy (~25 s
+    each on an idle 2-core machine)."""
     speed_error, energy_change = run_wave(monkeypatch, viscosity_alpha, 64, 10, 1.0)
     assert abs(speed_error) < 1e-3
     assert energy_change < (5e-4 if viscosity_alpha else 1.5e-4)
