@@ -7,19 +7,14 @@ import pytest
 
 import galsph.gravity as gravity
 from galsph.gravity.direct import direct_gravity
-from galsph.io.snapshot import write_snapshot
-from galsph.scenes import evrard
 from galsph.simulation import Simulation
 
 
-def test_relative_opening_ignores_the_hydro_acceleration(tmp_path):
+def test_relative_opening_ignores_the_hydro_acceleration(evrard_ic):
     """Shocked gas (a large SPH acceleration) must not loosen its own gravity: with the
     relative criterion the gravitational forces depend on the last *gravitational*
     acceleration only. Before the fix |a_old| was the total, and the forces changed."""
-    made = evrard.make_ic(n_particles=1000)
-    path = tmp_path / "evrard.hdf5"
-    write_snapshot(path, made.particles, time=0.0, units=made.units,
-                   parameters=made.parameters, physics=evrard.PHYSICS)
+    path, made = evrard_ic
     sim = Simulation.from_ic(path, verbose=False,
                              overrides=["Gravity:opening:relative", "Gravity:alpha:0.02"])
     sim.start()

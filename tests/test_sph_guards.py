@@ -10,7 +10,6 @@ import pytest
 import galsph.sph.stage
 from galsph.config import PARAMETERS
 from galsph.io.ic import read_ic
-from galsph.io.snapshot import write_snapshot
 from galsph.scenes import evrard
 from galsph.simulation import Simulation
 from galsph.sph.density import compute_density
@@ -49,11 +48,8 @@ def test_h_max_holds_particles_at_the_bound_with_no_grad_h_term(gas):
     assert np.array_equal(held.density[~at_bound], free.density[~at_bound])
 
 
-def test_h_min_and_h_max_are_run_parameters(tmp_path):
-    made = evrard.make_ic(n_particles=1000)
-    path = tmp_path / "evrard.hdf5"
-    write_snapshot(path, made.particles, time=0.0, units=made.units,
-                   parameters=made.parameters, physics=evrard.PHYSICS)
+def test_h_min_and_h_max_are_run_parameters(evrard_ic):
+    path, made = evrard_ic
     sim = Simulation.from_ic(path, verbose=False,
                              overrides=["SPH:h_max:0.2", "SPH:h_min:0.01"])
     sim.start()
@@ -79,11 +75,8 @@ def test_courant_step_is_two_c_support_over_signal_velocity():
 
 
 def test_start_up_does_one_density_pass_and_the_first_snapshot_has_the_initial_u(
-        tmp_path, monkeypatch):
-    made = evrard.make_ic(n_particles=1000)
-    path = tmp_path / "evrard.hdf5"
-    write_snapshot(path, made.particles, time=0.0, units=made.units,
-                   parameters=made.parameters, physics=evrard.PHYSICS)
+        tmp_path, evrard_ic, monkeypatch):
+    path, made = evrard_ic
     passes = []
     original = galsph.sph.stage.HydroStage.compute_density
 
