@@ -16,7 +16,6 @@ import numpy as np
 
 from galsph.analysis.profiles import read_timesteps
 from galsph.io.ic import read_ic
-from galsph.scenes import sod
 from galsph.simulation import Simulation
 
 TIME_END = 0.12
