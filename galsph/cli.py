@@ -75,13 +75,11 @@ def command_run(args):
 
 
 def command_ic(args):
-    from galsph.io.snapshot import write_snapshot
-    from galsph.scenes import scene_by_name
+    from galsph.scenes import scene_by_name, write_scene_ic
 
     scene = scene_by_name(args.scene)
     made = scene.make_ic_from_args(args)
-    write_snapshot(args.output, made.particles, time=0.0, units=made.units,
-                   parameters=made.parameters, physics=scene.PHYSICS, box_size=made.box_size)
+    write_scene_ic(scene, made, args.output)
     print(f"galsph ic {args.scene}: wrote {args.output} ({made.particles.n_gas} gas, "
           f"{made.particles.n_dm} dark matter particles)")
 

@@ -76,6 +76,8 @@ class Simulation:
         self.particles, self.parameters, self.source = particles, parameters, source
         self.units = UnitSystem.from_parameters(parameters)
         self.physics = resolve_physics(particles, parameters, source)
+        if self.physics["gravity"] != "off":
+            assign_softening(particles, parameters, source)
         self.periodic, self.box_size, self.wrap_box = check_box(particles, parameters, box_size,
                                                                 source)
         check_gas(particles, source, int(flag_entropy))
@@ -103,9 +105,6 @@ class Simulation:
         parameters["Physics"].update(kwargs.pop("physics", None) or {})
         if ic.units is not None:
             ic.convert_to(UnitSystem.from_parameters(parameters))
-        physics = resolve_physics(ic.particles, parameters, str(path))
-        if physics["gravity"] != "off":
-            assign_softening(ic.particles, parameters, str(path))
         return cls(ic.particles, parameters, output_dir=output_dir, box_size=ic.box_size,
                    source=str(path), flag_entropy=ic.flag_entropy, **kwargs)
 

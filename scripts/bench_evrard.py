@@ -19,16 +19,14 @@ import tempfile
 import time
 from pathlib import Path
 
-from galsph.io.snapshot import write_snapshot
-from galsph.scenes import evrard
+from galsph.scenes import evrard, write_scene_ic
 from galsph.simulation import Simulation
 
 
 def run_one(n, directory):
     made = evrard.make_ic(n_particles=n)
     ic = Path(directory) / f"evrard_{n}.hdf5"
-    write_snapshot(ic, made.particles, time=0.0, units=made.units, parameters=made.parameters,
-                   physics=evrard.PHYSICS)
+    write_scene_ic(evrard, made, ic)
     out = Path(directory) / f"out_{n}"
     sim = Simulation.from_ic(ic, output_dir=out, verbose=False,
                              overrides=["TimeIntegration:time_end:0.8"])

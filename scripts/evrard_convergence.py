@@ -28,8 +28,7 @@ import time
 from pathlib import Path
 
 from galsph.analysis.profiles import read_statistics
-from galsph.io.snapshot import write_snapshot
-from galsph.scenes import evrard
+from galsph.scenes import evrard, write_scene_ic
 from galsph.simulation import Simulation
 
 TIME_END = 1.3
@@ -40,8 +39,7 @@ def run_one(n, directory, overrides, time_end):
     """Write the IC for ``n`` particles, run it, return (directory, wall s, steps)."""
     made = evrard.make_ic(n_particles=n)
     ic = Path(directory) / f"evrard_{n}.hdf5"
-    write_snapshot(ic, made.particles, time=0.0, units=made.units, parameters=made.parameters,
-                   physics=evrard.PHYSICS)
+    write_scene_ic(evrard, made, ic)
     out = Path(directory) / f"out_{n}"
     sim = Simulation.from_ic(ic, output_dir=out, verbose=False,
                              overrides=[f"TimeIntegration:time_end:{time_end!r}",

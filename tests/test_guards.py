@@ -9,14 +9,12 @@ from galsph.config import ParameterError
 from galsph.errors import RunError
 from galsph.io.ic import read_ic
 from galsph.io.snapshot import write_snapshot
-from galsph.scenes import evrard, plummer
+from galsph.scenes import evrard, plummer, write_scene_ic
 from galsph.simulation import Simulation
 
 
 def write_scene(scene, path, **kwargs):
-    made = scene.make_ic(**kwargs)
-    write_snapshot(path, made.particles, time=0.0, units=made.units, parameters=made.parameters,
-                   physics=scene.PHYSICS)
+    write_scene_ic(scene, scene.make_ic(**kwargs), path)
     return path
 
 

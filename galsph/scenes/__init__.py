@@ -156,5 +156,15 @@ def scene_by_name(name: str):
             from None
 
 
+def write_scene_ic(scene, made, path) -> None:
+    """Write a scene's IC (``made = scene.make_ic(...)``) with its recommended run parameters
+    and physics in ``/Parameters``, as ``galsph ic`` does, so ``galsph run path`` needs nothing
+    else."""
+    from galsph.io.snapshot import write_snapshot
+
+    write_snapshot(path, made.particles, time=0.0, units=made.units, parameters=made.parameters,
+                   physics=scene.PHYSICS, box_size=made.box_size)
+
+
 __all__ = ["SCENES", "SceneIC", "isotropic_directions", "options_from_args", "scene_by_name",
-           "unit_system_layer"]
+           "unit_system_layer", "write_scene_ic"]
