@@ -37,6 +37,10 @@ PARAMETERS = {
                                  "comoving runs: a step of ln a, SWIFT's and GADGET's meaning)"),
         "eta": (0.025, "-", "gravity step accuracy: dt = sqrt(2 eta eps / |a|) (GADGET-2)"),
         "max_bins": (40, "-", "depth of the integer timeline: smallest step = segment / 2**max_bins"),
+        "max_dt_RMS_factor": (0.25, "-", "comoving runs: no step of ln a lets the rms "
+                                         "displacement of a particle type exceed this times "
+                                         "the smaller of its mean spacing and r_s (SWIFT's "
+                                         "name, GADGET-2's MaxRMSDisplacementFac)"),
         "limiter": (1, "0/1", "time-step limiter and wake-up for gas (Saitoh & Makino 2009): "
                               "no bin more than 2 levels above a neighbour's"),
     },
@@ -176,6 +180,17 @@ PARAMETERS = {
                                   "that wants more is held there, grad-h term 1 (SWIFT); "
                                   "default: no limit"),
         "gamma": (5.0 / 3.0, "-", "adiabatic index"),
+        "initial_temperature": (0.0, "K", "if > 0: every gas particle's temperature at the "
+                                          "start, replacing the IC's InternalEnergy (SWIFT's "
+                                          "meaning; 0: the IC's)"),
+        "minimal_temperature": (0.0, "K", "temperature floor of the gas: the entropy is raised "
+                                          "to it where it falls below (SWIFT's meaning; 0: no "
+                                          "floor)"),
+        "H_mass_fraction": (0.76, "-", "hydrogen mass fraction X of the temperature <-> "
+                                       "energy conversion (SWIFT's name)"),
+        "H_ionization_temperature": (1e4, "K", "above it the gas is fully ionised (mu = 4 / (8 "
+                                               "- 5 (1 - X))), below neutral (mu = 4 / (1 + 3 "
+                                               "X)); SWIFT's name and rule"),
     },
     "Restarts": {
         "enable": (0, "0/1", "write restart files"),

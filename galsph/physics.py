@@ -80,9 +80,6 @@ def resolve_physics(particles: Particles, parameters: dict, source: str = "<arra
         if not periodic:
             raise ParameterError("Physics:cosmology = comoving integrates a periodic box: set "
                                  "InitialConditions:periodic:1 (the box is the IC's BoxSize)")
-        if physics["hydro"] != "off":
-            raise ParameterError(f"{source}: Physics:cosmology = comoving with gas: comoving "
-                                 f"SPH is not built yet (dark matter only for now)")
     return physics
 
 

@@ -98,7 +98,7 @@ class Simulation:
         self.started = self.stopped = False
         self.energy_initial = None
         self.energy_error = 0.0
-        self.layzer_irvine = LayzerIrvine()
+        self.layzer_irvine = LayzerIrvine(float(parameters["SPH"]["gamma"]))
         self.backup = StateBackup(particles) if self.output_dir is not None else None
 
     # --- construction -------------------------------------------------------------------

@@ -49,40 +49,44 @@ def table_header(columns, units, title) -> str:
 
 
 class LayzerIrvine:
-    """The cosmic energy equation of a comoving run, d[a (K + U + W)]/da = -(K + U)
-    (Layzer 1963, Irvine 1961; with the gas thermal energy U of gamma = 5/3, which falls as a^-2
-    in adiabatic expansion, like K).
+    """The cosmic energy equation of a comoving run, d[a (K + U + W)]/da = -(K + (3 gamma - 4)
+    U) (Layzer 1963, Irvine 1961; with the gas thermal energy U, which falls as a^(-3 (gamma -
+    1)) in adiabatic expansion: -(K + U) for gamma = 5/3, where U falls as a^-2, like K).
 
     K = sum m |p / a|^2 / 2 is the peculiar kinetic energy (p = a^2 dx'/dt), W = sum m phi' / 2 / a
     the peculiar potential energy (phi' the comoving potential of the mean-subtracted density,
-    galsph's periodic ``Potential``), U = sum m u. Integrated from the first statistics row:
-    C(a) = a (K + U + W) + int_{a_0}^{a} (K + U) da' is constant; the integral is the trapezoid
-    rule over the rows (every row is at a synchronisation point). :meth:`update` returns
-    |C(a) - C(a_0)| / max over the rows of |a W - a_0 W_0|, the relative error the run reports
-    as its energy error. The normalisation is the change of a W, not a W itself: the periodic
-    potential of a (near-)lattice holds a large constant (the Madelung energy, fixed in comoving
-    coordinates, so a W keeps it unchanged), which would make any error look small.
+    galsph's periodic ``Potential``), U = sum m u with the physical u = a^(-3 (gamma - 1)) u'.
+    Why: d(K + U + W)/dt = -H (2 K + 3 (gamma - 1) U + W), the viscosity only moving energy
+    from K to U. Integrated from the first statistics row:
+    C(a) = a (K + U + W) + int_{a_0}^{a} (K + (3 gamma - 4) U) da' is constant; the integral is
+    the trapezoid rule over the rows (every row is at a synchronisation point). :meth:`update`
+    returns |C(a) - C(a_0)| / max over the rows of |a W - a_0 W_0|, the relative error the run
+    reports as its energy error. The normalisation is the change of a W, not a W itself: the
+    periodic potential of a (near-)lattice holds a large constant (the Madelung energy, fixed in
+    comoving coordinates, so a W keeps it unchanged), which would make any error look small.
     """
 
-    def __init__(self):
-        self.previous = None  # (a, K + U) of the last row
+    def __init__(self, gamma: float = 5.0 / 3.0):
+        self.gamma = float(gamma)
+        self.previous = None  # (a, K + (3 gamma - 4) U) of the last row
         self.integral = 0.0
         self.start = self.potential_start = None
         self.scale = 0.0
 
-    @staticmethod
-    def peculiar(quantities: dict, a: float) -> dict:
+    def peculiar(self, quantities: dict, a: float) -> dict:
         """``quantities`` (from :func:`conserved_quantities`) with the energies made peculiar
-        and physical: E_kin / a^2, E_potential / a; E_total their sum with E_thermal."""
+        and physical: E_kin / a^2, E_potential / a, E_thermal / a^(3 (gamma - 1)); E_total
+        their sum."""
         out = dict(quantities)
         out["E_kin"] = quantities["E_kin"] / a ** 2
         out["E_potential"] = quantities["E_potential"] / a
+        out["E_thermal"] = quantities["E_thermal"] / a ** (3.0 * (self.gamma - 1.0))
         out["E_total"] = out["E_kin"] + out["E_thermal"] + out["E_potential"]
         return out
 
     def update(self, a: float, quantities: dict) -> float:
         """Add the row at scale factor ``a`` (peculiar energies); returns the relative error."""
-        source = quantities["E_kin"] + quantities["E_thermal"]
+        source = quantities["E_kin"] + (3.0 * self.gamma - 4.0) * quantities["E_thermal"]
         if self.previous is not None:
             a_old, source_old = self.previous
             self.integral += 0.5 * (source + source_old) * (a - a_old)

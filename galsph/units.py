@@ -53,6 +53,23 @@ def gas_temperature(specific_energy_cgs, gamma, mu=MEAN_MOLECULAR_WEIGHT):
     return (gamma - 1.0) * mu * PROTON_MASS_G * np.asarray(specific_energy_cgs) / BOLTZMANN_ERG_K
 
 
+def mean_molecular_weight(temperature, hydrogen_fraction, ionization_temperature):
+    """mu of primordial gas of hydrogen mass fraction X: fully ionised above
+    ``ionization_temperature`` (4 / (8 - 5 (1 - X))), neutral below (4 / (1 + 3 X)); SWIFT's
+    rule for ``SPH: initial_temperature, minimal_temperature``."""
+    x = float(hydrogen_fraction)
+    ionised = 4.0 / (8.0 - 5.0 * (1.0 - x))
+    neutral = 4.0 / (1.0 + 3.0 * x)
+    return np.where(np.asarray(temperature, dtype=np.float64) > ionization_temperature,
+                    ionised, neutral)
+
+
+def specific_energy_of_temperature(temperature, gamma, mu):
+    """u = k_B T / ((gamma - 1) mu m_p) in erg/g (the inverse of :func:`gas_temperature`)."""
+    return BOLTZMANN_ERG_K * np.asarray(temperature, dtype=np.float64) \
+        / ((gamma - 1.0) * np.asarray(mu) * PROTON_MASS_G)
+
+
 @dataclass(frozen=True)
 class UnitSystem:
     """Length, mass and velocity units in cgs, plus G in these units.

@@ -72,7 +72,7 @@ def test_snapshots_land_on_the_scale_factors_asked_for(tmp_path):
                                rtol=1e-12)
 
 
-def test_comoving_needs_a_periodic_box_and_has_no_sph_yet(tmp_path):
+def test_comoving_needs_a_periodic_box(tmp_path):
     with pytest.raises(ParameterError, match="periodic"):
         free_box(tmp_path, overrides=["InitialConditions:periodic:0"])
 

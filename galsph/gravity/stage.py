@@ -11,10 +11,13 @@ The gravity step is GADGET-2's ``sqrt(2 eta eps / |a|)`` with the total accelera
 :class:`PeriodicGravityStage` is its sibling for ``Physics: gravity = periodic``: the same
 hooks, the forces from :func:`galsph.gravity.treepm.treepm_gravity` (the tree's short range
 plus the mesh's long range), the potential with the mean density subtracted (the Ewald
-convention), which the statistics' potential energy uses as the isolated run uses its own.
+convention), which the statistics' potential energy uses as the isolated run uses its own. In
+a comoving run its step also obeys GADGET-2's global displacement limit
+(``TimeIntegration: max_dt_RMS_factor``, SWIFT's name).
 
 Parameters read: ``Gravity: opening, theta, alpha`` (periodic also ``mesh_side_length,
-a_smooth, r_cut_max, mesh_interlacing``), ``TimeIntegration: eta``.
+a_smooth, r_cut_max, mesh_interlacing``), ``TimeIntegration: eta`` (periodic also
+``max_dt_RMS_factor``).
 """
 
 from __future__ import annotations
@@ -25,6 +28,7 @@ import numpy as np
 from galsph.config import ParameterError
 from galsph.gravity.tree import OPENING_CRITERIA, tree_gravity
 from galsph.gravity.treepm import mesh_scales, treepm_gravity
+from galsph.integrate.criteria import displacement_timestep
 from galsph.physics import comoving_softening
 from galsph.stages import Stage
 
@@ -110,12 +114,27 @@ class PeriodicGravityStage(GravityStage):
         mesh_scales(self.box_size, self.mesh["mesh_side_length"], self.mesh["a_smooth"],
                     self.mesh["r_cut_max"])  # a bad mesh fails when the run is built
         self.workers = numba.get_num_threads()
+        self.max_rms_factor = float(parameters["TimeIntegration"]["max_dt_RMS_factor"])
 
     def forces(self, tree, active, acc_old):
         """TreePM forces; the relative criterion compares with the last total |a_grav|."""
         return treepm_gravity(tree, active, self.G, self.box_size, opening=self.opening,
                               theta=self.theta, alpha=self.alpha, acc_old=acc_old,
                               workers=self.workers, **self.mesh)
+
+    def timestep(self, particles, active):
+        """The per-particle criterion of :class:`GravityStage` and, in a comoving run, the
+        global displacement limit (:func:`galsph.integrate.criteria.displacement_timestep`)
+        with the mesh scale r_s."""
+        dt = super().timestep(particles, active)
+        if self.clock.comoving:
+            a = float(np.exp(self.clock.tau))
+            r_s, _ = mesh_scales(self.box_size, self.mesh["mesh_side_length"],
+                                 self.mesh["a_smooth"], self.mesh["r_cut_max"])
+            dt = np.minimum(dt, displacement_timestep(
+                particles.Velocities, particles.Masses, particles.n_gas, self.box_size ** 3, a,
+                float(self.clock.cosmology.hubble(a)), self.max_rms_factor, r_s))
+        return dt
 
     def record(self) -> dict:
         return {"gravity_method": "treepm", "gravity_opening": self.opening,

@@ -553,7 +553,8 @@ def prepare_comoving_ic(ic, parameters: dict) -> None:
     a_begin``): ``cleanup_h_factors`` removes the h of GADGET's units (lengths, masses, the box,
     densities), ``cleanup_velocity_factors`` turns GADGET's sqrt(a) dx/dt into peculiar
     velocities; then the velocities become the canonical momentum p = a v (SWIFT
-    ``space_first_init.c``, GADGET-2 ``init.c``). IC ``InternalEnergy`` is physical.
+    ``space_first_init.c``, GADGET-2 ``init.c``). IC ``InternalEnergy`` is physical; the run
+    holds the comoving u' = a^(3 (gamma - 1)) u (P' = A rho'^gamma = (gamma - 1) rho' u').
     """
     from galsph.io.cosmo_ic import cleaned_ic_fields, momentum_from_peculiar_velocity
 
@@ -573,5 +574,11 @@ def prepare_comoving_ic(ic, parameters: dict) -> None:
     if "BoxSize" in cleaned:
         ic.box_size = np.asarray(cleaned.pop("BoxSize"), dtype=np.float64)
     cleaned["Velocities"] = momentum_from_peculiar_velocity(cleaned["Velocities"], a)
+    if "InternalEnergy" in cleaned:
+        # the physical u of the file -> the comoving u' = a^(3 (gamma - 1)) u held in the run
+        from galsph.io.comoving_snapshot import comoving_internal_energy
+
+        cleaned["InternalEnergy"] = comoving_internal_energy(
+            cleaned["InternalEnergy"], a, float(parameters["SPH"]["gamma"]))
     for name, values in cleaned.items():
         getattr(p, name)[...] = values

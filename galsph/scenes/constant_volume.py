@@ -36,10 +36,14 @@ Over every snapshot (GADGET-4 convention, read with
 :func:`galsph.io.comoving_snapshot.read_comoving_snapshot`), with rho_bar' = total mass / L^3,
 A_0 = (gamma - 1) u_i (rho_bar' / a_i^3)^(1 - gamma) the initial entropy:
 
-- ``density_mean_error``: <rho'> / rho_bar' - 1 (SPH ``Density``), ``density_scatter``:
-  std(rho') / rho_bar';
-- ``entropy_mean_error``: <A> / A_0 - 1, ``entropy_max_error``: max |A / A_0 - 1|, with
-  A = (gamma - 1) u (rho' / a^3)^(1 - gamma) from the physical u and the SPH density;
+- ``density_mean_error``: <rho'> / <rho'>_first - 1 (SPH ``Density``, against the first
+  snapshot's: constancy), ``density_offset``: <rho'>_first / rho_bar' - 1 (the SPH estimate's
+  offset on the lattice, 4e-3 at 8^3 with 48 neighbours: not an integration error),
+  ``density_scatter``: std(rho') / rho_bar';
+- ``entropy_mean_error``: <A> / <A>_first - 1, ``entropy_max_error``: max |A / A_first - 1|
+  per particle, with A = (gamma - 1) u (rho' / a^3)^(1 - gamma) from the physical u and the
+  SPH density (the run sets A from the IC's u at its SPH density, so A_first differs from A_0
+  of rho_bar' by the density offset times gamma - 1); ``entropy_offset``: <A>_first / A_0 - 1;
 - ``internal_energy_error``: <u> a^2 / (u_i a_i^2) - 1 (the physical u of an adiabat);
 - ``velocity_rms`` (km/s, the file's velocity unit), ``velocity_mean`` (largest |component|
   of the mean), ``velocity_rms_over_sound_speed`` (c_s = sqrt(gamma (gamma - 1) u));
@@ -163,11 +167,14 @@ def snapshot_metrics(path) -> dict:
     entropy = (GAMMA - 1.0) * u * (density / a ** 3) ** (1.0 - GAMMA)
     speed_squared = np.sum(gas["Velocities"] ** 2, axis=1)
     sound_speed = np.sqrt(GAMMA * (GAMMA - 1.0) * u)
+    order = np.argsort(gas["ParticleIDs"])  # per particle, in ID order
     return {"scale_factor": float(a),
-            "density_mean_error": float(np.mean(density) / mean_density - 1.0),
+            "density_mean": float(np.mean(density)),
+            "density_offset": float(np.mean(density) / mean_density - 1.0),
             "density_scatter": float(np.std(density) / mean_density),
-            "entropy_mean_error": float(np.mean(entropy) / entropy_begin - 1.0),
-            "entropy_max_error": float(np.max(np.abs(entropy / entropy_begin - 1.0))),
+            "entropy_mean": float(np.mean(entropy)),
+            "entropy": entropy[order],
+            "entropy_offset": float(np.mean(entropy) / entropy_begin - 1.0),
             "internal_energy_error": float(np.mean(u) * a ** 2 / (u_begin * a_begin ** 2)
                                            - 1.0),
             "velocity_rms": float(np.sqrt(np.mean(speed_squared))),
@@ -183,13 +190,24 @@ def compare(outdir) -> dict:
     -------
     dict
         ``scale_factor`` (list), each of :data:`METRICS` as a list over the snapshots and its
-        largest |value| as ``<name>_max``, ``n_snapshots``, ``final_scale_factor``.
+        largest |value| as ``<name>_max``, ``density_offset``, ``entropy_offset``,
+        ``n_snapshots``, ``final_scale_factor``.
     """
     times = profiles.snapshot_times(outdir)
     if not times:
         raise ValueError(f"{outdir}: no snapshots")
     rows = [snapshot_metrics(path) for _, path in times]
-    result = {"scale_factor": [row["scale_factor"] for row in rows]}
+    first = rows[0]
+    entropy_first = first["entropy"]
+    for row in rows:
+        # constancy: against the first snapshot (module docstring)
+        row["density_mean_error"] = (row["density_mean"] / first["density_mean"]) - 1.0
+        row["entropy_mean_error"] = (row["entropy_mean"] / first["entropy_mean"]) - 1.0
+        row["entropy_max_error"] = float(np.max(np.abs(row.pop("entropy")
+                                                       / entropy_first - 1.0)))
+    result = {"scale_factor": [row["scale_factor"] for row in rows],
+              "density_offset": first["density_offset"],
+              "entropy_offset": first["entropy_offset"]}
     for name in METRICS:
         values = [row[name] for row in rows]
         result[name] = values

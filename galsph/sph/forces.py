@@ -30,6 +30,20 @@ The pair terms are antisymmetric, so momentum is conserved to round-off (all par
 active), and without viscosity ``sum_i m_i v_i . a_i + sum_i m_i du_i/dt = 0`` with
 ``du_i/dt = (P_i / rho_i^2) f_i sum_j m_j v_ij . grad_i W_ij(h_i)`` holds exactly.
 
+Comoving runs (DESIGN §2.5; Springel 2005 §4, GADGET-2 ``hydra.c``, SWIFT's Gadget-2 scheme)
+------------------------------------------------------------------------------------------
+The same sums in primed variables: comoving x', rho' = a^3 rho, P' = A rho'^gamma, c' =
+sqrt(gamma P' / rho') = a^(3 (gamma - 1) / 2) c, and the velocity variable p = a^2 dx'/dt. The
+approach speed is the physical one, Hubble flow included, in units of c'::
+
+    w_ij = mu (p_ij . r'_ij + a^2 H r'^2) / r',   mu = a^((3 gamma - 5) / 2)
+
+(``hubble_a2`` = a^2 H, ``mu_factor`` = mu), so v_sig' = c'_i + c'_j - 3 w_ij = a^(3 (gamma -
+1) / 2) v_sig. The result is then the comoving acceleration a'_hydro (the physical one is
+a^(2 - 3 gamma) a'_hydro; the leapfrog kicks p with it times int dt / a^(3 (gamma - 1))), and the
+entropy sum over ``mu a^2`` is the physical dA/dt (the caller divides; A' = A). Newtonian runs
+pass 0 and 1: the formulas above.
+
 References
 ----------
 Springel & Hernquist (2002), MNRAS 333, 649; Springel (2005), MNRAS 364, 1105, §3, eqs. 7-14;
@@ -113,7 +127,7 @@ def viscosity_pi(alpha, v_sig, w_ij, rho_i, rho_j, balsara_i, balsara_j):
 
 @njit(cache=True, fastmath=FASTMATH, error_model="numpy")
 def _target_sums(kernel_id, alpha, xi, yi, zi, vxi, vyi, vzi, h_i, pterm_i, rho_i, c_i,
-                 balsara_i, cand, n_c, box_size, half):
+                 balsara_i, cand, n_c, box_size, half, hubble_a2, mu_factor):
     """Acceleration, viscous entropy sum, max signal velocity and pair count of one target.
 
     Gathers each pair's data, calls the pair functions, accumulates (Springel 2005, eqs.
@@ -141,7 +155,9 @@ def _target_sums(kernel_id, alpha, xi, yi, zi, vxi, vyi, vzi, h_i, pterm_i, rho_
         dvx = vxi - cand[_VX, c]
         dvy = vyi - cand[_VY, c]
         dvz = vzi - cand[_VZ, c]
-        w_ij = (dvx * dx + dvy * dy + dvz * dz) * inv_r
+        # the approach speed (comoving: the physical v.r with the Hubble flow, in units of
+        # the comoving sound speed; Newtonian: hubble_a2 = 0, mu_factor = 1)
+        w_ij = mu_factor * (dvx * dx + dvy * dy + dvz * dz + hubble_a2 * r2) * inv_r
         v_sig = signal_velocity(c_i, cand[_C, c], w_ij)
         v_sig_max = max(v_sig_max, v_sig)
         pi_ij = viscosity_pi(alpha, v_sig, w_ij, rho_i, cand[_RHO, c], balsara_i,
@@ -160,7 +176,7 @@ def _target_sums(kernel_id, alpha, xi, yi, zi, vxi, vyi, vzi, h_i, pterm_i, rho_
 def _force_groups(positions, velocities, masses, h_tree, pterm_tree, rho_tree, c_tree,
                   balsara_tree, particle_reach, reach, box_min, box_max, next_node, is_leaf,
                   first, count, slot, group_first, group_count, kernel_id, alpha, gamma,
-                  box_size, n_chunks, acc_out, dadt_out, vsig_out):
+                  box_size, hubble_a2, mu_factor, n_chunks, acc_out, dadt_out, vsig_out):
     """One candidate gather per group of targets, then the pair sums of each target."""
     n_groups = group_first.shape[0]
     half = 0.5 * box_size
@@ -200,7 +216,7 @@ def _force_groups(positions, velocities, masses, h_tree, pterm_tree, rho_tree, c
                     kernel_id, alpha, positions[k, 0], positions[k, 1], positions[k, 2],
                     velocities[k, 0], velocities[k, 1], velocities[k, 2], h_tree[k],
                     pterm_tree[k], rho_i, c_tree[k], balsara_tree[k], cand, n_c,
-                    box_size, half)
+                    box_size, half, hubble_a2, mu_factor)
                 acc_out[s, 0] = ax
                 acc_out[s, 1] = ay
                 acc_out[s, 2] = az
@@ -213,7 +229,7 @@ def _force_groups(positions, velocities, masses, h_tree, pterm_tree, rho_tree, c
 
 def compute_hydro_forces(tree, positions, velocities, masses, smoothing_length, density,
                          grad_h, pressure, sound_speed, balsara, active, n_gas, kernel_id,
-                         viscosity_alpha, gamma, box_size=None,
+                         viscosity_alpha, gamma, box_size=None, hubble_a2=0.0, mu_factor=1.0,
                          group_size=SPH_GROUP_SIZE) -> HydroResult:
     """Hydrodynamic accelerations, entropy rates and signal velocities of the active gas.
 
@@ -237,6 +253,11 @@ def compute_hydro_forces(tree, positions, velocities, masses, smoothing_length, 
         Adiabatic index.
     box_size : None or float or (3,) array_like, optional
         Periodic box lengths (None: open boundaries).
+    hubble_a2, mu_factor : float, optional
+        Comoving runs (primed variables, velocities p = a^2 dx'/dt): a^2 H and the mu factor
+        a^((3 gamma - 5) / 2) of the approach speed ``w_ij = mu (p_ij . r'_ij + a^2 H r'^2) /
+        r'`` (GADGET-2 ``hydra.c``; module docstring). The defaults 0 and 1 are the Newtonian
+        w_ij.
     group_size : int, optional
         Largest number of tree particles sharing one neighbour walk (speed only).
 
@@ -280,6 +301,6 @@ def compute_hydro_forces(tree, positions, velocities, masses, smoothing_length, 
         tree_order_field(order, n_gas, fields["balsara"], 0.0),
         h_tree, walk.reach, tree.box_min, tree.box_max, tree.next_node, tree.is_leaf,
         tree.first, tree.count, walk.slot, walk.group_first, walk.group_count, int(kernel_id),
-        float(viscosity_alpha), float(gamma), box, walk.n_chunks, acceleration, entropy_rate,
-        max_signal_velocity)
+        float(viscosity_alpha), float(gamma), box, float(hubble_a2), float(mu_factor),
+        walk.n_chunks, acceleration, entropy_rate, max_signal_velocity)
     return HydroResult(acceleration, entropy_rate, max_signal_velocity, int(pair_count))

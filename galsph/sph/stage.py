@@ -18,12 +18,34 @@ The artificial viscosity's alpha is per particle (``ViscosityAlpha``): fixed at
 The Courant step is GADGET-2's and SWIFT's ``dt = 2 C H / v_sig,max`` (H the kernel support
 radius, C = ``CFL_condition``; Springel 2005, eq. 16).
 
+Comoving runs (DESIGN §2.5; GADGET-2 ``hydra.c``/``timestep.c``, SWIFT's Gadget-2 scheme)
+----------------------------------------------------------------------------------------
+The state is held in primed variables: comoving x', h', rho' = a^3 rho, the velocity variable
+p = a^2 dx'/dt, A' = A, and the comoving u' = a^(3 (gamma - 1)) u in ``InternalEnergy`` (the
+IC's physical u is converted when it is read, :func:`galsph.io.ic.prepare_comoving_ic`; the
+snapshots write the physical u). The density pass is unchanged (its div and curl are those of
+p); the force pass gets P' = A rho'^gamma, c' = sqrt(gamma P' / rho') and the Hubble-flow and mu
+factors of :mod:`galsph.sph.forces`, and returns the comoving acceleration (kicked with int dt /
+a^(3 (gamma - 1)) by the clock) and mu a^2 dA/dt, which is divided here. The viscosity
+switches see the physical flow (:meth:`HydroStage.physical_flow`): div v = div' p / a^2 + 3 H,
+|curl v| = |curl' p| / a^2, c and H = a H'. The Courant step is the physical one as a step in
+ln a: 2 C a H' a^(3 (gamma - 1) / 2) / v_sig' times H(a). dA/dt is per unit cosmic time (the
+clock's time factor kicks it). Without viscosity A is constant: entropy is exactly conserved
+in adiabatic flow.
+
+``SPH: initial_temperature`` (> 0) replaces the IC's u at the start; ``minimal_temperature``
+(> 0) is a floor on A at the particle's density after every kick; both in K with SWIFT's mean
+molecular weight (``H_mass_fraction``, ``H_ionization_temperature``).
+
 Parameters read: ``SPH: kernel, neighbours, CFL_condition, viscosity_alpha,
 viscosity_switch, viscosity_alpha_max, viscosity_alpha_min, viscosity_length, h_tolerance,
-h_min, h_max, gamma``.
+h_min, h_max, gamma, initial_temperature, minimal_temperature, H_mass_fraction,
+H_ionization_temperature``.
 """
 
 from __future__ import annotations
+
+from typing import NamedTuple
 
 import numpy as np
 
@@ -34,6 +56,36 @@ from galsph.sph.forces import balsara_factor, compute_hydro_forces
 from galsph.sph.kernels import kernel_by_name
 from galsph.sph.viscosity import check_switch_parameters, update_alpha
 from galsph.stages import Stage
+
+
+def temperature_energies(parameters: dict, gamma: float):
+    """The physical specific energies (internal units) of ``SPH: initial_temperature`` and
+    ``minimal_temperature`` (0 where the key is 0), with SWIFT's mean molecular weight rule
+    (:func:`galsph.units.mean_molecular_weight`)."""
+    from galsph.units import (UnitSystem, mean_molecular_weight,
+                              specific_energy_of_temperature)
+
+    sph = parameters["SPH"]
+    velocity = UnitSystem.from_parameters(parameters).velocity_cgs
+    energies = []
+    for key in ("initial_temperature", "minimal_temperature"):
+        temperature = float(sph[key])
+        if not temperature >= 0:
+            raise ValueError(f"SPH:{key} must be >= 0 (K; 0: unset), got {sph[key]!r}")
+        mu = mean_molecular_weight(temperature, float(sph["H_mass_fraction"]),
+                                   float(sph["H_ionization_temperature"]))
+        energies.append(float(specific_energy_of_temperature(temperature, gamma, mu))
+                        / velocity ** 2)
+    return tuple(energies)
+
+
+class PhysicalFlow(NamedTuple):
+    """Per gas particle, in physical variables (:meth:`HydroStage.physical_flow`)."""
+
+    div_v: np.ndarray
+    curl_v: np.ndarray
+    sound_speed: np.ndarray
+    support: np.ndarray
 
 
 def guess_smoothing_lengths(particles, neighbours: float, box_size=None) -> None:
@@ -85,6 +137,7 @@ class HydroStage(Stage):
             raise ValueError(f"SPH:h_min ({self.h_min}) and SPH:h_max ({self.h_max}) must "
                              f"satisfy 0 <= h_min < h_max")
         self.gamma = float(sph["gamma"])
+        self.initial_energy, self.minimal_energy = temperature_energies(parameters, self.gamma)
         self.box_size = None if box_size is None else np.asarray(box_size, float)
         self.flag_entropy = int(flag_entropy)
         self._entropy_pending = False  # set by start(): A from the IC's u on the first pass
@@ -93,7 +146,8 @@ class HydroStage(Stage):
 
     # --- thermodynamics -----------------------------------------------------------------
     def internal_energy(self, particles):
-        """u = A rho^(gamma - 1) / (gamma - 1) of every gas particle."""
+        """u = A rho^(gamma - 1) / (gamma - 1) of every gas particle (comoving runs: u' from
+        rho')."""
         return particles.Entropy * particles.Density ** (self.gamma - 1) / (self.gamma - 1)
 
     def prepare_output(self, particles):
@@ -110,6 +164,11 @@ class HydroStage(Stage):
         particles.ViscosityAlpha[:] = alpha
         particles.DensityTime[:] = time
         self._entropy_pending = not self.flag_entropy
+        if self.initial_energy > 0:
+            # SPH:initial_temperature replaces the IC's thermal state (u' in a comoving run)
+            a, _ = self.expansion()
+            particles.InternalEnergy[:] = self.initial_energy * self.comoving_energy_factor(a)
+            self._entropy_pending = True
 
     def predict(self, particles, since_mid):
         """v and A at the current time: the leapfrog keeps them at the middle of each step,
@@ -128,6 +187,21 @@ class HydroStage(Stage):
     def kick_extra(self, particles, indices, dt):
         gas = indices < particles.n_gas
         kick_scalar(particles.Entropy, particles.EntropyRate, indices[gas], dt[gas])
+        self.apply_entropy_floor(particles, indices[gas])
+
+    def apply_entropy_floor(self, particles, gas):
+        """A of the gas indices ``gas`` raised to that of ``SPH: minimal_temperature`` at their
+        density, A_min = (gamma - 1) u'_min / rho'^(gamma - 1) (a no-op without a floor)."""
+        if not self.minimal_energy > 0 or gas.size == 0:
+            return
+        a, _ = self.expansion()
+        floor = ((self.gamma - 1) * self.minimal_energy * self.comoving_energy_factor(a)
+                 / particles.Density[gas] ** (self.gamma - 1))
+        particles.Entropy[gas] = np.maximum(particles.Entropy[gas], floor)
+
+    def comoving_energy_factor(self, a):
+        """u' / u = a^(3 (gamma - 1)) in a comoving run (DESIGN §2.5), 1 otherwise."""
+        return a ** (3.0 * (self.gamma - 1.0)) if self.clock.comoving else 1.0
 
     def add_acceleration(self, particles, active):
         gas = active[active < particles.n_gas]
@@ -147,32 +221,44 @@ class HydroStage(Stage):
             self._entropy_pending = False
             particles.Entropy[:] = ((self.gamma - 1) * particles.InternalEnergy
                                     / particles.Density ** (self.gamma - 1))
+            self.apply_entropy_floor(particles, np.arange(particles.n_gas))
             entropy = particles.Entropy
+        # P' and c' in a comoving run (primed variables; module docstring)
         pressure = entropy * particles.Density ** self.gamma
         sound_speed = np.sqrt(self.gamma * pressure / particles.Density)
-        self.update_viscosity(particles, active_gas, div_old, sound_speed, time, timers)
+        physical = self.physical_flow(particles, sound_speed)
+        self.update_viscosity(particles, active_gas, div_old, physical, time, timers)
         # alpha_i F_i per particle, so the pair factor is (alpha_i F_i + alpha_j F_j) / 2
         balsara = particles.ViscosityAlpha * balsara_factor(
-            particles.VelocityDivergence, particles.VelocityCurl, sound_speed,
-            particles.SmoothingLength)
+            physical.div_v, physical.curl_v, physical.sound_speed, physical.support)
+        a, hubble = self.expansion()
+        mu_factor = a ** (1.5 * self.gamma - 2.5) if self.clock.comoving else 1.0
         with timers("sph forces"):
             result = compute_hydro_forces(
                 tree, particles.Coordinates, self._velocities, particles.Masses,
                 particles.SmoothingLength, particles.Density, particles.GradH, pressure,
                 sound_speed, balsara, active_gas, particles.n_gas, self.kernel.id,
-                1.0, self.gamma, box_size=self.box_size)
+                1.0, self.gamma, box_size=self.box_size,
+                hubble_a2=a * a * hubble if self.clock.comoving else 0.0, mu_factor=mu_factor)
         particles.HydroAcceleration[active_gas] = result.acceleration
-        particles.EntropyRate[active_gas] = result.entropy_rate
+        particles.EntropyRate[active_gas] = (result.entropy_rate / (mu_factor * a * a)
+                                             if self.clock.comoving else result.entropy_rate)
         particles.SignalVelocity[active_gas] = result.max_signal_velocity
         timers.add_count("sph force pairs", int(result.pair_count))
 
     def timestep(self, particles, active):
-        """Courant step 2 C H / max v_sig (H the kernel support radius); DM gets no limit."""
+        """Courant step 2 C H / max v_sig (H the kernel support radius); DM gets no limit.
+
+        Comoving: the same physical step, 2 C a H' / (a^(-3 (gamma - 1) / 2) v_sig'), as a
+        step in ln a (times H(a); GADGET-2 ``timestep.c``)."""
         dt = np.full(len(active), np.inf)
         gas = active < particles.n_gas
         i = active[gas]
         with np.errstate(divide="ignore"):
             dt[gas] = 2.0 * self.cfl * particles.SmoothingLength[i] / particles.SignalVelocity[i]
+        if self.clock.comoving:
+            a, hubble = self.expansion()
+            dt[gas] *= a ** (1.5 * self.gamma - 0.5) * hubble
         return dt
 
     def record(self) -> dict:
@@ -205,14 +291,42 @@ class HydroStage(Stage):
         particles.VelocityCurl[active_gas] = result.curl_v
         timers.add_count("sph density neighbours", int(np.sum(result.n_neighbours)))
 
-    def update_viscosity(self, particles, active_gas, div_old, sound_speed, time, timers):
+    def update_viscosity(self, particles, active_gas, div_old, physical, time, timers):
         """The Cullen & Dehnen alpha of the active gas after their density pass (a no-op for
-        ``balsara``): d(div v)/dt from the previous pass."""
+        ``balsara``): d(div v)/dt from the previous pass, in physical variables (``physical``,
+        :meth:`physical_flow`; ``div_old`` as stored at the previous pass, made physical with
+        that pass's a)."""
         if self.viscosity_switch == "cullen_dehnen":
             with timers("sph viscosity switch"):
+                before = particles.DensityTime[active_gas]
+                if self.clock.comoving:
+                    cosmology = self.clock.cosmology
+                    a_old = cosmology.scale_factor(before)
+                    div_old = div_old / a_old ** 2 + 3.0 * cosmology.hubble(a_old)
                 update_alpha(particles.ViscosityAlpha, active_gas, div_old,
-                             particles.VelocityDivergence[active_gas],
-                             time - particles.DensityTime[active_gas],
-                             particles.SmoothingLength, particles.SignalVelocity, sound_speed,
+                             physical.div_v[active_gas], time - before, physical.support,
+                             particles.SignalVelocity, physical.sound_speed,
                              self.alpha_max, self.alpha_min, self.viscosity_length)
         particles.DensityTime[active_gas] = time
+
+    # --- comoving runs ------------------------------------------------------------------
+    def expansion(self):
+        """(a, H(a)) now; (1, 0) in a Newtonian run."""
+        if not self.clock.comoving:
+            return 1.0, 0.0
+        a = float(self.clock.scale_factor(self.clock.tau))
+        return a, float(self.clock.cosmology.hubble(a))
+
+    def physical_flow(self, particles, sound_speed) -> PhysicalFlow:
+        """div v, |curl v|, c and the support H of every gas particle in physical variables,
+        as the viscosity switches need them: in a comoving run div v = div' p / a^2 + 3 H (the
+        Hubble flow's divergence included), |curl v| = |curl' p| / a^2, c = a^(-3 (gamma - 1)
+        / 2) c', H = a H' (SWIFT's Gadget-2 scheme); the stored fields otherwise."""
+        if not self.clock.comoving:
+            return PhysicalFlow(particles.VelocityDivergence, particles.VelocityCurl,
+                                sound_speed, particles.SmoothingLength)
+        a, hubble = self.expansion()
+        return PhysicalFlow(particles.VelocityDivergence / a ** 2 + 3.0 * hubble,
+                            particles.VelocityCurl / a ** 2,
+                            sound_speed * a ** (-1.5 * (self.gamma - 1.0)),
+                            a * particles.SmoothingLength)
