@@ -144,7 +144,7 @@ SWEEPS = {
                     ("L1_rho", "shock_radius_error", "energy_error")),
     },
     "zeldovich": {
-        # the dark-matter plane wave (comoving gas is not built yet), at a = a_c / 2 against
+        # the dark-matter plane wave (the gas pancake has no sweep yet), at a = a_c / 2 against
         # the exact solution; the mesh, the split, the opening and the step around the scene's
         # defaults (mesh 2 n, a_smooth 1.25, relative opening, dt_max 4e-3 of ln a)
         False: Sweep("zeldovich", "resolution", (16, 32), 32,

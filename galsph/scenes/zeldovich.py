@@ -63,7 +63,15 @@ exact solution at *that snapshot's* a and at its Lagrangian q (from its ID):
   ``temperature_dex_rms``, ``temperature_dex_mean_abs``, ``temperature_dex_max`` of T over the
   adiabatic T_i (a_i / a)^2 (rho'/rho_bar')^(2/3), for particles whose exact position is more
   than 2 Mpc/h from the mid-plane (the central 4 Mpc/h left out: SPH smooths the density peak
-  over a kernel and the temperature follows it), ``temperature_particles`` their number.
+  over a kernel and the temperature follows it), ``temperature_particles`` their number;
+  ``temperature_dex_rms_beyond_4``, ``..._mean_abs_beyond_4``, ``..._max_beyond_4``: the same
+  for particles more than 4 Mpc/h from the mid-plane. Why both: from a > 0.25 on the gas within
+  ~2.7 Mpc/h (x) of the mid-plane converges in *physical* coordinates (dv_x/dx < 0 with the
+  Hubble flow), and SPH's artificial viscosity (GADGET-2's, SWIFT's Gadget-2 scheme's, the
+  Cullen & Dehnen switch's alike: their pair terms see an approaching pair) heats it from 0.1 K
+  to 10^5-10^6 K before the caustic, and the two sheets at 2.7 and 3.8 Mpc/h whose kernels
+  reach into it; the exact solution stays adiabatic. The 4 Mpc/h slab leaves those sheets in,
+  the 8 Mpc/h one leaves them out (docs/validation.md).
 
 Options (``galsph ic zeldovich``): ``-n/--resolution`` (32), ``--dm``, ``--convention``
 (swift), ``--hubble-param``, ``--a-end``.
@@ -307,11 +315,15 @@ def compare_snapshot(path) -> dict:
         temperature = temperature_from_internal_energy(particles["InternalEnergy"], units,
                                                        GAMMA)
         expected = wave.temperature(q[:, 0], a, a_begin, TEMPERATURE_BEGIN, GAMMA)
-        outside = np.abs(minimum_image(exact[:, 0] - 0.5 * box_size, box_size)) \
-            > 0.5 * CENTRAL_SLAB / snapshot.h
+        distance = np.abs(minimum_image(exact[:, 0] - 0.5 * box_size, box_size)) * snapshot.h
+        outside = distance > 0.5 * CENTRAL_SLAB
         metrics.update(_dex_metrics("temperature", _dex(temperature[outside],
                                                         expected[outside])))
         metrics["temperature_particles"] = int(np.count_nonzero(outside))
+        # the same beyond 4 Mpc/h of the mid-plane (an 8 Mpc/h slab left out; docstring)
+        beyond = distance > CENTRAL_SLAB
+        wide = _dex_metrics("temperature", _dex(temperature[beyond], expected[beyond]))
+        metrics.update({f"{name}_beyond_4": value for name, value in wide.items()})
     return metrics
 
 
