@@ -215,7 +215,7 @@ def test_gas_pancake_follows_zeldovich_before_shell_crossing(tmp_path):
 @pytest.mark.slow
 def test_gas_pancake_full_size(tmp_path):
     # The check: SWIFT's ZeldovichPancake_3D at 32^3 (the scene's defaults, mesh 64) to
-    # z = 1.5, particle by particle against the exact solution (~8 min on 2 cores).
+    # z = 1.5, particle by particle against the exact solution (335 s on 2 cores).
     from galsph.scenes import write_scene_ic, zeldovich
     from galsph.simulation import Simulation
 

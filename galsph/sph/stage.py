@@ -62,6 +62,7 @@ def temperature_energies(parameters: dict, gamma: float):
     """The physical specific energies (internal units) of ``SPH: initial_temperature`` and
     ``minimal_temperature`` (0 where the key is 0), with SWIFT's mean molecular weight rule
     (:func:`galsph.units.mean_molecular_weight`)."""
+    from galsph.config import ParameterError
     from galsph.units import (UnitSystem, mean_molecular_weight,
                               specific_energy_of_temperature)
 
@@ -71,7 +72,7 @@ def temperature_energies(parameters: dict, gamma: float):
     for key in ("initial_temperature", "minimal_temperature"):
         temperature = float(sph[key])
         if not temperature >= 0:
-            raise ValueError(f"SPH:{key} must be >= 0 (K; 0: unset), got {sph[key]!r}")
+            raise ParameterError(f"SPH:{key} must be >= 0 (K; 0: unset), got {sph[key]!r}")
         mu = mean_molecular_weight(temperature, float(sph["H_mass_fraction"]),
                                    float(sph["H_ionization_temperature"]))
         energies.append(float(specific_energy_of_temperature(temperature, gamma, mu))
