@@ -111,8 +111,9 @@ class PeriodicGravityStage(GravityStage):
                      "a_smooth": float(gravity["a_smooth"]),
                      "r_cut_max": float(gravity["r_cut_max"]),
                      "mesh_interlacing": bool(gravity["mesh_interlacing"])}
-        mesh_scales(self.box_size, self.mesh["mesh_side_length"], self.mesh["a_smooth"],
-                    self.mesh["r_cut_max"])  # a bad mesh fails when the run is built
+        # a bad mesh fails when the run is built; r_s sets the comoving displacement limit
+        self.mesh_scale, _ = mesh_scales(self.box_size, self.mesh["mesh_side_length"],
+                                         self.mesh["a_smooth"], self.mesh["r_cut_max"])
         self.workers = numba.get_num_threads()
         self.max_rms_factor = float(parameters["TimeIntegration"]["max_dt_RMS_factor"])
 
@@ -129,11 +130,9 @@ class PeriodicGravityStage(GravityStage):
         dt = super().timestep(particles, active)
         if self.clock.comoving:
             a = float(np.exp(self.clock.tau))
-            r_s, _ = mesh_scales(self.box_size, self.mesh["mesh_side_length"],
-                                 self.mesh["a_smooth"], self.mesh["r_cut_max"])
             dt = np.minimum(dt, displacement_timestep(
                 particles.Velocities, particles.Masses, particles.n_gas, self.box_size ** 3, a,
-                float(self.clock.cosmology.hubble(a)), self.max_rms_factor, r_s))
+                float(self.clock.cosmology.hubble(a)), self.max_rms_factor, self.mesh_scale))
         return dt
 
     def record(self) -> dict:

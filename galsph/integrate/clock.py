@@ -188,7 +188,7 @@ class ComovingClock:
             "cleanup_velocity_factors": 1}}
         write_comoving_snapshot(path, particles, a=float(np.exp(tau)), cosmology=c,
                                 box_size=box_size, units=units, parameters=parameters,
-                                physics=physics, gamma=c.gamma)
+                                physics=physics, gamma=c.gamma, extra_header=extra_header)
 
     def describe(self) -> str:
         return f"comoving, time line in ln a; {self.cosmology.describe()}"

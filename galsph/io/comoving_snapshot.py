@@ -232,7 +232,7 @@ def comoving_particles(particles: Particles, a: float, h: float, gamma: float = 
 def write_comoving_snapshot(path, particles: Particles, *, a: float, cosmology, box_size,
                             units, parameters: dict | None, physics: dict | None,
                             gamma: float = 5.0 / 3.0, internal_energy: str = "comoving",
-                            flag_entropy: int = 0) -> None:
+                            flag_entropy: int = 0, extra_header: dict | None = None) -> None:
     """Write a comoving run's ``particles`` (internal values) as a GADGET-4-style snapshot.
 
     Parameters
@@ -257,11 +257,15 @@ def write_comoving_snapshot(path, particles: Particles, *, a: float, cosmology, 
         What ``particles.InternalEnergy`` holds.
     flag_entropy : int, optional
         ``Header/Flag_Entropy_ICs``.
+    extra_header : dict or None, optional
+        More ``/Header`` attributes (the run's timers), beside ``OmegaBaryon``.
     """
     h = _cosmology_values(cosmology)["h"]
+    arguments = snapshot_arguments(a, cosmology, box_size)
+    arguments["extra_header"] = {**(extra_header or {}), **arguments["extra_header"]}
     write_snapshot(path, comoving_particles(particles, a, h, gamma, internal_energy),
                    units=units, parameters=parameters, physics=physics,
-                   flag_entropy=flag_entropy, **snapshot_arguments(a, cosmology, box_size))
+                   flag_entropy=flag_entropy, **arguments)
 
 
 class ComovingSnapshot(NamedTuple):
