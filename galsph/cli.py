@@ -3,6 +3,10 @@
     galsph run IC.hdf5 [-p params.yml] [-P Section:key:value ...] [-o OUTDIR] [--restart]
     galsph ic SCENE [scene options] -o FILE
     galsph info FILE
+    galsph power SNAPSHOT -o p.txt          (P(k) of a comoving box)
+    galsph halos SNAPSHOT -o halos.txt      (friends-of-friends halos with M200c)
+    galsph plot map|profiles|energy|power|massfunction ...
+    galsph movie OUTDIR -o movie.gif
     galsph parameters          (every parameter with its default, unit and meaning)
 
 Errors the user can fix (a bad IC, an unknown parameter) print one clear line and exit with
@@ -16,18 +20,35 @@ import sys
 import time
 import warnings
 
+import numpy as np
+
 from galsph.config import ParameterError, describe_parameters
 from galsph.errors import RunError
 from galsph.io.ic import ICError
 
 
+QUANTITY_CHOICES = ("density", "temperature", "velocity", "dm_density")
+"""Map and movie quantities (galsph.analysis.maps.QUANTITIES, not imported here: matplotlib)."""
+
+
 class ProgressDisplay:
     """One progress line per second (time, dt, active count, energy error, wall time, ETA);
-    on a terminal a tqdm bar over simulated time instead (DESIGN §3.1)."""
+    on a terminal a tqdm bar over simulated time instead (DESIGN §3.1). A comoving run shows
+    the redshift beside the time and runs its bar over ln a (its timeline's variable), from
+    z_begin to z_end; the ETA extrapolates the wall time per unit of that variable."""
 
     def __init__(self):
         self.last = -float("inf")
         self.bar = None
+
+    @staticmethod
+    def where(sim) -> str:
+        """``t = ...``, with ``z = ..., a = ...`` in a comoving run."""
+        text = f"t = {sim.time:.6g}"
+        if sim.clock.comoving:
+            a = sim.scale_factor
+            text = f"z = {1.0 / a - 1.0:8.4f}  a = {a:.5f}  " + text
+        return text
 
     def __call__(self, sim, active, dt):
         now = time.perf_counter()
@@ -39,7 +60,7 @@ class ProgressDisplay:
             elapsed = sim.timers.elapsed
             fraction = (sim.tau - sim.time_begin) / (sim.time_end - sim.time_begin)
             eta = elapsed * (1 - fraction) / fraction if fraction > 0 else float("nan")
-            print(f"step {sim.step_count:7d}  t = {sim.time:.6g}  dt = {dt:.3e}  active "
+            print(f"step {sim.step_count:7d}  {self.where(sim)}  dt = {dt:.3e}  active "
                   f"{len(active):7d}/{sim.particles.n}  |dE/E0| = {sim.energy_error:.2e}  "
                   f"wall {elapsed:8.1f} s  ETA {eta:7.1f} s", flush=True)
 
@@ -47,12 +68,19 @@ class ProgressDisplay:
         from tqdm import tqdm
 
         if self.bar is None:
-            self.bar = tqdm(total=sim.time_end - sim.time_begin, unit="time",
-                            bar_format="{l_bar}{bar}| t {n:.4g}/{total:.4g} "
+            if sim.clock.comoving:
+                z_begin = 1.0 / float(sim.clock.scale_factor(sim.time_begin)) - 1.0
+                z_end = 1.0 / float(sim.clock.scale_factor(sim.time_end)) - 1.0
+                label = f"ln a (z {z_begin:.4g} -> {z_end:.4g})"
+            else:
+                label = "time"
+            self.bar = tqdm(total=sim.time_end - sim.time_begin, unit=label,
+                            bar_format="{l_bar}{bar}| {n:.4g}/{total:.4g} "
                                        "[{elapsed}<{remaining}{postfix}]")
         self.bar.update((sim.tau - sim.time_begin) - self.bar.n)
-        self.bar.set_postfix_str(f"step {sim.step_count}, dt {dt:.2e}, active {len(active)}, "
-                                 f"|dE/E0| {sim.energy_error:.1e}", refresh=False)
+        self.bar.set_postfix_str(f"{self.where(sim)}, step {sim.step_count}, dt {dt:.2e}, "
+                                 f"active {len(active)}, |dE/E0| {sim.energy_error:.1e}",
+                                 refresh=False)
         if sim.timeline.finished:
             self.bar.close()
             self.bar = None
@@ -101,7 +129,24 @@ def command_plot(args):
     try:
         if args.figure == "map":
             plot_map(args.snapshot, quantity=args.quantity, axis=args.axis,
-                     output=args.output, width=args.width, pixels=args.pixels)
+                     output=args.output, width=args.width, pixels=args.pixels,
+                     thickness=args.thickness)
+        elif args.figure == "power":
+            from galsph.analysis.cosmo_figures import plot_power
+
+            plot_power(args.outdir, args.output, n_mesh=args.mesh)
+        elif args.figure == "massfunction":
+            from galsph.analysis.cosmo_figures import plot_mass_function
+
+            result = plot_mass_function(args.snapshot, args.output)
+            for particles in (20, 50, 100):
+                mass = particles * result["particle_mass"]
+                index = np.searchsorted(result["thresholds"], mass * (1 - 1e-9))
+                if index < len(result["thresholds"]):
+                    print(f"M200c >= {result['thresholds'][index]:.3e} Msun/h ({particles} "
+                          f"particles): {result['found'][index]} halos, Tinker et al. 2008 "
+                          f"expects {result['tinker'][index]:.1f}, Press-Schechter "
+                          f"{result['press_schechter'][index]:.1f}")
         elif args.figure == "profiles":
             plot_profiles(args.outdir, args.output)
         else:
@@ -111,12 +156,37 @@ def command_plot(args):
     print(f"galsph plot {args.figure}: wrote {args.output}")
 
 
+def command_power(args):
+    from galsph.analysis.power import snapshot_power, write_power_table
+
+    try:
+        result = snapshot_power(args.snapshot, args.mesh)
+        write_power_table(result, args.output)
+    except (ValueError, OSError, KeyError) as error:
+        raise ParameterError(str(error)) from None
+    print(f"galsph power: wrote {args.output} ({len(result['matter']['k'])} shells, mesh "
+          f"{result['n_mesh']}^3, z = {result['redshift']:.4g})")
+
+
+def command_halos(args):
+    from galsph.analysis.halos import find_halos, write_halo_table
+
+    try:
+        catalogue = find_halos(args.snapshot, b=args.linking_length,
+                               min_members=args.min_particles)
+        write_halo_table(catalogue, args.output)
+    except (ValueError, OSError, KeyError) as error:
+        raise ParameterError(str(error)) from None
+    print(f"galsph halos: wrote {args.output} ({len(catalogue['mass'])} halos with >= "
+          f"{args.min_particles} dark-matter particles, z = {catalogue['redshift']:.4g})")
+
+
 def command_movie(args):
     from galsph.analysis.movie import make_movie
 
     try:
         result = make_movie(args.outdir, args.output, quantity=args.quantity, axis=args.axis,
-                            pixels=args.pixels, fps=args.fps)
+                            pixels=args.pixels, fps=args.fps, thickness=args.thickness)
     except (ValueError, RuntimeError, OSError) as error:  # e.g. .mp4 without ffmpeg
         raise ParameterError(str(error)) from None
     print(f"galsph movie: wrote {args.output} ({result['frames']} frames)")
@@ -164,16 +234,32 @@ def build_parser() -> argparse.ArgumentParser:
     figures = plot.add_subparsers(dest="figure", required=True)
     map_figure = figures.add_parser("map", help="kernel-smoothed projection of the gas")
     map_figure.add_argument("snapshot", help="snapshot file")
-    map_figure.add_argument("--quantity", choices=("density", "temperature", "velocity"),
-                            default="density", help="projected density (default), "
-                            "mass-weighted temperature or line-of-sight velocity")
+    map_figure.add_argument("--quantity", choices=QUANTITY_CHOICES,
+                            default="density", help="projected gas density (default), "
+                            "mass-weighted temperature or line-of-sight velocity, or the dark "
+                            "matter's projected density (dm_density)")
     map_figure.add_argument("--axis", choices=("x", "y", "z"), default="z",
                             help="line of sight (default z)")
     map_figure.add_argument("--width", type=float, default=None,
                             help="side of the field of view in internal length units "
                                  "(default: 99 %% of the gas mass, or the box)")
     map_figure.add_argument("--pixels", type=int, default=512, help="pixels per side (512)")
+    map_figure.add_argument("--thickness", type=float, default=None,
+                            help="periodic boxes: thickness of the projected slab about the "
+                                 "box centre, in Mpc/h for comoving boxes (default: the whole "
+                                 "box)")
     map_figure.add_argument("-o", "--output", required=True, help="PNG file")
+    power_figure = figures.add_parser("power", help="P(k) of dark matter and gas at every "
+                                                    "snapshot with linear theory")
+    power_figure.add_argument("outdir", help="a comoving run's output directory")
+    power_figure.add_argument("--mesh", type=int, default=None,
+                              help="CIC mesh per side (default twice the particles per side)")
+    power_figure.add_argument("-o", "--output", required=True, help="PNG file")
+    mass_figure = figures.add_parser("massfunction", help="halo counts above M200c against "
+                                                          "Tinker et al. 2008 and "
+                                                          "Press-Schechter")
+    mass_figure.add_argument("snapshot", help="a comoving snapshot")
+    mass_figure.add_argument("-o", "--output", required=True, help="PNG file")
     for name, text in (("profiles", "density, temperature, v_r and entropy against radius "
                                     "at several times"),
                        ("energy", "energy components and the energy error against time "
@@ -184,16 +270,37 @@ def build_parser() -> argparse.ArgumentParser:
     plot.set_defaults(handler=command_plot)
 
     movie = commands.add_parser("movie", help="animated GIF (or MP4 with ffmpeg) of a run's "
-                                              "projected gas")
+                                              "projected gas (or dark matter)")
     movie.add_argument("outdir", help="a run's output directory")
     movie.add_argument("-o", "--output", required=True, help="FILE.gif or FILE.mp4")
-    movie.add_argument("--quantity", choices=("density", "temperature", "velocity"),
-                       default="density", help="projected quantity (default density)")
+    movie.add_argument("--quantity", choices=QUANTITY_CHOICES,
+                       default="density", help="projected quantity (default gas density)")
+    movie.add_argument("--thickness", type=float, default=None,
+                       help="periodic boxes: projected slab thickness (Mpc/h for comoving "
+                            "boxes; default the whole box)")
     movie.add_argument("--axis", choices=("x", "y", "z"), default="z",
                        help="line of sight (default z)")
     movie.add_argument("--pixels", type=int, default=256, help="pixels per side (256)")
     movie.add_argument("--fps", type=float, default=10, help="frames per second (10)")
     movie.set_defaults(handler=command_movie)
+
+    power = commands.add_parser("power", help="P(k) table of a comoving snapshot (dark "
+                                              "matter, gas, all matter)")
+    power.add_argument("snapshot")
+    power.add_argument("--mesh", type=int, default=None,
+                       help="CIC mesh per side (default twice the particles per side)")
+    power.add_argument("-o", "--output", required=True, help="text table")
+    power.set_defaults(handler=command_power)
+
+    halos = commands.add_parser("halos", help="friends-of-friends halos with M200c of a "
+                                              "comoving snapshot")
+    halos.add_argument("snapshot")
+    halos.add_argument("--linking-length", type=float, default=0.2,
+                       help="b, in units of the mean dark-matter spacing (default 0.2)")
+    halos.add_argument("--min-particles", type=int, default=20,
+                       help="least dark-matter particles of a halo (default 20)")
+    halos.add_argument("-o", "--output", required=True, help="text table")
+    halos.set_defaults(handler=command_halos)
 
     accuracy = commands.add_parser(
         "accuracy", help="sweep a scene over resolution and accuracy parameters: error "

@@ -192,6 +192,19 @@ PARAMETERS = {
                                                "- 5 (1 - X))), below neutral (mu = 4 / (1 + 3 "
                                                "X)); SWIFT's name and rule"),
     },
+    # Not read by the run: the linear theory a box started from (written by galsph ic cosmo,
+    # copied into every snapshot), for galsph plot power / massfunction (galsph.references.
+    # linear_power). GADGET-4's N-GenIC names them Sigma8, PrimordialIndex, PowerSpectrumFile
+    "LinearPower": {
+        "sigma8": (None, "-", "rms linear overdensity today in 8 Mpc/h spheres (None: a "
+                              "table's own amplitude)"),
+        "n_s": (None, "-", "primordial spectral index"),
+        "transfer": ("eisenstein98", "-", "eisenstein98 (colossus's Eisenstein & Hu 1998 with "
+                                          "baryon wiggles) or the path of a CAMB-style table "
+                                          "of k [h/Mpc], P(k) [(Mpc/h)^3] at z = 0"),
+        "T_CMB": (2.7255, "K", "CMB temperature today (Eisenstein & Hu fit; the gas "
+                               "temperature of galsph ic cosmo)"),
+    },
     "Restarts": {
         "enable": (0, "0/1", "write restart files"),
         "delta_minutes": (30.0, "min", "wall-clock minutes between restart files"),

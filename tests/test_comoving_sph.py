@@ -100,7 +100,9 @@ def test_constant_comoving_volume_stays_uniform_and_adiabatic(tmp_path):
     print({k: v for k, v in result.items() if not isinstance(v, list)})
     assert [stage.name for stage in sim.stages] == ["gravity", "hydro"]
     assert result["final_scale_factor"] == pytest.approx(1.0)
-    assert result["n_snapshots"] == 22
+    # 21: the listed outputs end on a = 1 (a duplicate of that last snapshot, written before
+    # the listed time within rounding of a_end counted as it, is gone)
+    assert result["n_snapshots"] == 21
     # measured 8.1e-8 (rho'), 1.6e-15 (A, per particle), 9.0e-8 (u a^2): the issue's 1e-3 is
     # met by four orders; the lattice's symmetry cancels the pair forces, so this checks the
     # drift/kick factors and the density prediction
@@ -123,7 +125,7 @@ def test_temperature_parameters_set_and_floor_the_gas(tmp_path):
 
     def temperatures(name):
         first, last = (read_comoving_snapshot(tmp_path / name / f"snapshot_{i:04d}.hdf5",
-                                              GAMMA) for i in (0, 21))
+                                              GAMMA) for i in (0, 20))
         # the scene's mu = 1 (m_H) conversion
         return [temperature_from_internal_energy(s.gas["InternalEnergy"], MPC_UNITS)
                 for s in (first, last)]

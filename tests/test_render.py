@@ -281,7 +281,7 @@ def assert_image(path):
     assert not [p.name for p in path.parent.iterdir() if p.name.startswith(".")]  # no temp
 
 
-@pytest.mark.parametrize("quantity", maps.QUANTITIES)
+@pytest.mark.parametrize("quantity", [q for q in maps.QUANTITIES if q != "dm_density"])
 def test_plot_map_writes_an_image(tiny_run, tmp_path, quantity):
     output = tmp_path / f"map_{quantity}.png"
     result = maps.plot_map(tiny_run / "snapshot_0003.hdf5", quantity, "x", output=output,

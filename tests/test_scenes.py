@@ -13,7 +13,7 @@ from scipy import integrate, stats
 
 from galsph.config import default_parameters, merge_parameters
 from galsph.particles import DARK_MATTER
-from galsph.scenes import (SCENES, SceneIC, close_encounter, cold_collapse, constant_volume,
+from galsph.scenes import (SCENES, SceneIC, close_encounter, cold_collapse, constant_volume, cosmo,
                            density_spread, evrard, halo, heavy_particle, hernquist, noh, plummer,
                            scene_by_name, sedov, sod, strong_shock, zeldovich)
 from galsph.units import MSUN_IN_G, UnitSystem
@@ -64,7 +64,8 @@ def test_registry_lists_both_scenes_and_rejects_unknown_names():
                       "strong_shock": strong_shock, "sedov": sedov, "noh": noh,
                       "cold_collapse": cold_collapse, "close_encounter": close_encounter,
                       "heavy_particle": heavy_particle, "density_spread": density_spread,
-                      "zeldovich": zeldovich, "constant_volume": constant_volume}
+                      "zeldovich": zeldovich, "constant_volume": constant_volume,
+                      "cosmo": cosmo}
     assert scene_by_name("hernquist") is hernquist
     with pytest.raises(ValueError, match="halo, heavy_particle, hernquist, noh, plummer"):
         scene_by_name("plumber")

@@ -74,7 +74,12 @@ from galsph.units import (GRAVITATIONAL_CONSTANT_CGS, GYR_IN_S, KM_S_IN_CM_S, KP
 if "matplotlib.pyplot" not in sys.modules:
     matplotlib.use("Agg")
 
-QUANTITIES = ("density", "temperature", "velocity")
+QUANTITIES = ("density", "temperature", "velocity", "dm_density")
+DM_NEIGHBOURS = 48
+"""Neighbours inside the adaptive kernel of a dark-matter particle (``dm_density`` maps): its
+support radius is the distance to its 48th nearest dark-matter neighbour, the gas's kernel
+mass."""
+MPC_IN_CM = 1e3 * KPC_IN_CM
 MASS_FRACTION_IN_VIEW = 0.99
 """Default field of view: the square about the centre holding this fraction of the gas mass."""
 LOG_RANGE = 1e6
@@ -121,10 +126,30 @@ def snapshot_units(path) -> dict:
         box = np.asarray(handle["Header"].attrs.get("BoxSize", 0.0), dtype=np.float64).ravel()
         parameters = handle["Parameters"].attrs if "Parameters" in handle else {}
         g_run = _parameter(parameters, "PhysicalConstants:G", None)
+        header = handle["Header"].attrs
+        comoving = ("HubbleParam" in header
+                    and _parameter(parameters, "Physics:cosmology", None) == "comoving")
+        a = float(header["Time"]) if comoving else None
+        hubble = float(header["HubbleParam"]) if comoving else None
     # a non-cubic box (3-vector) has no single side: treated as not periodic for the defaults
     box_size = float(box[0]) if box.size and np.all(box == box[0]) else 0.0
-    return display_units(length, mass, velocity, time_cgs=time_cgs, box_size=box_size,
-                         gravitational_constant=g_run)
+    units = display_units(length, mass, velocity, time_cgs=time_cgs, box_size=box_size,
+                          gravitational_constant=g_run)
+    units["comoving"] = comoving
+    if comoving:
+        # GADGET's convention in the file (DESIGN §3.2): comoving lengths in UnitLength/h,
+        # masses in UnitMass/h, velocities sqrt(a) dx/dt: shown in Mpc/h, Msun/h, km/s
+        length_mpc_h = length / MPC_IN_CM
+        mass_msun_h = mass / MSUN_IN_G
+        units.update(a=a, redshift=1.0 / a - 1.0, h=hubble, length=length_mpc_h,
+                     length_label="Mpc/h, comoving",
+                     surface_density=mass_msun_h / length_mpc_h ** 2,
+                     surface_density_label=r"$h$ M$_\odot$ Mpc$^{-2}$, comoving",
+                     density=mass_msun_h / length_mpc_h ** 3,
+                     density_label=r"$h^2$ M$_\odot$ Mpc$^{-3}$, comoving",
+                     velocity=velocity / KM_S_IN_CM_S * math.sqrt(a),
+                     velocity_label="km/s, peculiar")
+    return units
 
 
 def display_units(length_cgs, mass_cgs, velocity_cgs, *, time_cgs=None, box_size=0.0,
@@ -172,10 +197,34 @@ def display_units(length_cgs, mass_cgs, velocity_cgs, *, time_cgs=None, box_size
     return units
 
 
-def _read_snapshot(path) -> dict:
-    gas = read_gas(path)
-    gas["units"] = snapshot_units(path)
-    return gas
+def _read_snapshot(path, quantity: str = "density") -> dict:
+    """The particles a map of ``quantity`` projects: the gas (:func:`read_gas`), or for
+    ``dm_density`` the dark matter with an adaptive support radius (:data:`DM_NEIGHBOURS`),
+    plus ``units`` (:func:`snapshot_units`)."""
+    units = snapshot_units(path)
+    if quantity != "dm_density":
+        gas = read_gas(path)
+        gas["units"] = units
+        return gas
+    from scipy.spatial import cKDTree
+
+    with h5py.File(path, "r") as handle:
+        if "PartType1" not in handle:
+            raise ValueError(f"{path}: no dark matter (/PartType1) in this snapshot")
+        particles = {name: handle["PartType1"][name][()] for name in ("Coordinates", "Masses")}
+        particles["time"] = float(handle["Header"].attrs["Time"])
+    box = units["box_size"]
+    points = particles["Coordinates"]
+    if box > 0:
+        points = np.mod(points, box)
+        points[points >= box] = 0.0
+    tree = cKDTree(points, boxsize=box if box > 0 else None)
+    count = min(DM_NEIGHBOURS + 1, len(points))
+    distance, _ = tree.query(points, k=count)
+    support = distance[:, -1] if count > 1 else np.full(len(points), 1.0)
+    particles.update(Coordinates=points, SmoothingLength=np.maximum(support, 1e-12 * max(box, 1)),
+                     kernel="cubic_spline", units=units, path=str(path))
+    return particles
 
 
 def temperature(internal_energy, gamma, units, mu: float = MEAN_MOLECULAR_WEIGHT) -> np.ndarray:
@@ -197,6 +246,8 @@ def temperature(internal_energy, gamma, units, mu: float = MEAN_MOLECULAR_WEIGHT
 
 
 def _time_text(time, units) -> str:
+    if units.get("comoving"):
+        return f"z = {1.0 / time - 1.0:.3g} (a = {time:.4g})"
     shown = time * units["time"]
     label = units["time_label"]
     return f"t = {shown:.4g} {label}" if units["physical"] else f"t = {shown:.4g}"
@@ -251,8 +302,26 @@ def _check_axis(axis):
         raise ValueError(f"unknown axis {axis!r}; options: {', '.join(AXIS_NAMES)}")
 
 
+def _in_slab(positions, axis, centre, thickness, box):
+    """Particles whose distance from ``centre`` along ``axis`` is below ``thickness / 2``
+    (periodic minimum image when ``box`` > 0)."""
+    along = AXES[axis][2]
+    offset = positions[:, along] - centre[along]
+    if box > 0:
+        offset -= box * np.round(offset / box)
+    return np.abs(offset) < 0.5 * thickness
+
+
+def cosmological_temperature(internal_energy, gamma, units, hydrogen_fraction=0.76):
+    """T of primordial gas with SWIFT's rule: ionised (mu = 4 / (8 - 5 (1 - X))) where that
+    gives T above 1e4 K, neutral (mu = 4 / (1 + 3 X)) below, X = 0.76."""
+    ionised = temperature(internal_energy, gamma, units, 4.0 / (8.0 - 5.0 * (1.0 - hydrogen_fraction)))
+    neutral = temperature(internal_energy, gamma, units, 4.0 / (1.0 + 3.0 * hydrogen_fraction))
+    return np.where(ionised > 1e4, ionised, neutral)
+
+
 def frame_grid(gas: dict, quantity: str, axis: str, centre, width: float, pixels: int,
-               mu: float = MEAN_MOLECULAR_WEIGHT) -> dict:
+               mu: float = MEAN_MOLECULAR_WEIGHT, thickness: float | None = None) -> dict:
     """The projected field of one map or movie frame, in display units.
 
     Parameters
@@ -261,8 +330,10 @@ def frame_grid(gas: dict, quantity: str, axis: str, centre, width: float, pixels
         Gas arrays as :func:`galsph.analysis.profiles.read_gas` returns them (``Coordinates``,
         ``Masses``, ``SmoothingLength``; ``InternalEnergy`` for temperature, ``Velocities`` for
         velocity; ``kernel``, ``gamma``), plus ``units`` (:func:`snapshot_units`).
-    quantity : {"density", "temperature", "velocity"}
-        Surface density, mass-weighted temperature, or mass-weighted velocity along ``axis``.
+    quantity : {"density", "temperature", "velocity", "dm_density"}
+        Surface density, mass-weighted temperature, or mass-weighted velocity along ``axis``
+        of the gas; or the dark matter's surface density (``gas`` then holds the dark matter,
+        :func:`_read_snapshot`).
     axis : {"x", "y", "z"}
         Projection direction.
     centre : array (3,)
@@ -270,7 +341,11 @@ def frame_grid(gas: dict, quantity: str, axis: str, centre, width: float, pixels
         Side of the map (internal length units).
     pixels : int
     mu : float
-        Mean molecular weight for the temperature.
+        Mean molecular weight for the temperature (comoving boxes: SWIFT's neutral / ionised
+        rule, :func:`cosmological_temperature`, instead).
+    thickness : float, optional
+        Project only the slab of this thickness (internal length units) about ``centre``
+        along ``axis``, periodic in a box; default: everything.
 
     Returns
     -------
@@ -284,16 +359,30 @@ def frame_grid(gas: dict, quantity: str, axis: str, centre, width: float, pixels
     units = gas["units"]
     values = None
     if quantity == "temperature":
-        values = temperature(gas["InternalEnergy"], gas.get("gamma", DEFAULT_GAMMA), units, mu)
+        gamma = gas.get("gamma", DEFAULT_GAMMA)
+        values = cosmological_temperature(gas["InternalEnergy"], gamma, units) \
+            if units.get("comoving") else temperature(gas["InternalEnergy"], gamma, units, mu)
     elif quantity == "velocity":
         values = gas["Velocities"][:, AXES[axis][2]] * units["velocity"]
-    projected = project(gas["Coordinates"], gas["Masses"], gas["SmoothingLength"], values,
+    keep = slice(None)
+    if thickness is not None:
+        if not thickness > 0:
+            raise ValueError(f"the slab thickness must be positive, got {thickness!r}")
+        keep = _in_slab(gas["Coordinates"], axis, np.asarray(centre, float), thickness,
+                        units["box_size"])
+        if not np.any(keep):
+            raise ValueError(f"no particles in the slab of thickness {thickness:g} about "
+                             f"{centre}")
+    projected = project(gas["Coordinates"][keep], np.broadcast_to(gas["Masses"],
+                                                                  (len(gas["Coordinates"]),))[keep],
+                        gas["SmoothingLength"][keep], None if values is None else values[keep],
                         axis=axis, centre=centre, width=width, pixels=pixels,
                         kernel=gas.get("kernel", "cubic_spline"),
                         box_size=units["box_size"] or None)
-    if quantity == "density":
+    if quantity in ("density", "dm_density"):
         field = projected["surface_density"] * units["surface_density"]
-        label = rf"$\Sigma_{{\rm gas}}$ [{units['surface_density_label']}]"
+        name = "gas" if quantity == "density" else "DM"
+        label = rf"$\Sigma_{{\rm {name}}}$ [{units['surface_density_label']}]"
         scale = "log"
     elif quantity == "temperature":
         field, label, scale = projected["mean"], _temperature_label(units), "log"
@@ -373,7 +462,8 @@ def _save_figure(figure, output, dpi=120):
 # --- a map --------------------------------------------------------------------------------------
 
 def plot_map(snapshot, quantity: str = "density", axis: str = "z", *, output, width=None,
-             pixels: int = 512, centre=None, mu: float = MEAN_MOLECULAR_WEIGHT) -> dict:
+             pixels: int = 512, centre=None, mu: float = MEAN_MOLECULAR_WEIGHT,
+             thickness: float | None = None) -> dict:
     """A projected map of a snapshot's gas, written as a PNG.
 
     Parameters
@@ -400,7 +490,16 @@ def plot_map(snapshot, quantity: str = "density", axis: str = "z", *, output, wi
         Centre of the map in internal length units. Default: the box centre for a periodic
         snapshot, else the gas centre of mass.
     mu : float
-        Mean molecular weight for the temperature; 0.59 is fully ionised primordial gas.
+        Mean molecular weight for the temperature; 0.59 is fully ionised primordial gas
+        (comoving boxes use SWIFT's neutral / ionised rule instead).
+    thickness : float, optional
+        Periodic boxes (or any snapshot): project only a slab of this thickness about the
+        centre, in the *display* length unit (Mpc/h, comoving, for a comoving box; kpc for
+        physical units); default the whole box.
+
+    A comoving box (GADGET-convention snapshot of a ``Physics: cosmology: comoving`` run) is
+    shown in comoving Mpc/h with its redshift in the title; ``dm_density`` projects its dark
+    matter with adaptive kernels (:data:`DM_NEIGHBOURS`).
 
     Returns
     -------
@@ -411,12 +510,13 @@ def plot_map(snapshot, quantity: str = "density", axis: str = "z", *, output, wi
     """
     _check_quantity(quantity)
     _check_axis(axis)
-    gas = _read_snapshot(snapshot)
+    gas = _read_snapshot(snapshot, quantity)
     centre, width = _default_view(gas, axis, centre, width)
-    grid = frame_grid(gas, quantity, axis, centre, width, pixels, mu)
+    units = gas["units"]
+    slab = None if thickness is None else float(thickness) / units["length"]
+    grid = frame_grid(gas, quantity, axis, centre, width, pixels, mu, thickness=slab)
     limits = colour_limits(grid["field"], grid["scale"])
     norm = LogNorm(*limits) if grid["scale"] == "log" else Normalize(*limits)
-    units = gas["units"]
 
     figure = Figure(figsize=(6.4, 5.4))
     ax = figure.add_subplot()
@@ -425,13 +525,16 @@ def plot_map(snapshot, quantity: str = "density", axis: str = "z", *, output, wi
     figure.colorbar(image, ax=ax, label=grid["label"])
     ax.set_xlabel(f"{grid['axes'][0]} [{units['length_label']}]")
     ax.set_ylabel(f"{grid['axes'][1]} [{units['length_label']}]")
-    ax.set_title(f"{Path(snapshot).name}: gas {quantity}, projected along {axis}, "
-                 f"{_time_text(gas['time'], units)}", fontsize=9)
+    what = "dark matter density" if quantity == "dm_density" else f"gas {quantity}"
+    depth = "" if thickness is None else f" (slab {thickness:g} {units['length_label']})"
+    ax.set_title(f"{Path(snapshot).name}: {what}, {_time_text(gas['time'], units)}\n"
+                 f"projected along {axis}{depth}", fontsize=9)
     figure.tight_layout()
     _save_figure(figure, output)
     grid.update(limits=limits, centre=centre, width=width, time=gas["time"],
                 output=Path(output))
     return grid
 
-__all__ = ["MEAN_MOLECULAR_WEIGHT", "QUANTITIES", "colour_limits", "display_units",
+__all__ = ["MEAN_MOLECULAR_WEIGHT", "QUANTITIES", "colour_limits", "cosmological_temperature",
+           "display_units",
            "frame_grid", "plot_map", "snapshot_units", "temperature"]

@@ -136,7 +136,7 @@ def _write_mp4(images, temporary, fps, ffmpeg):
 
 def make_movie(outdir, output, quantity: str = "density", axis: str = "z", pixels: int = 256,
                fps: float = 10, *, mu: float = MEAN_MOLECULAR_WEIGHT,
-               progress: bool = True) -> dict:
+               progress: bool = True, thickness: float | None = None) -> dict:
     """A movie of every ``OUTDIR/snapshot_*.hdf5``, in time order, one frame per snapshot.
 
     Each frame is the projected gas field (:func:`~galsph.analysis.maps.frame_grid`; surface
@@ -155,7 +155,7 @@ def make_movie(outdir, output, quantity: str = "density", axis: str = "z", pixel
     output : str or os.PathLike
         ``*.gif`` (Pillow) or ``*.mp4`` (ffmpeg, which must be on the PATH); written atomically.
         Pillow merges identical consecutive GIF frames (it cannot happen while times differ).
-    quantity : {"density", "temperature", "velocity"}
+    quantity : {"density", "temperature", "velocity", "dm_density"}
         As in :func:`galsph.analysis.maps.plot_map`.
     axis : {"x", "y", "z"}
     pixels : int
@@ -166,6 +166,9 @@ def make_movie(outdir, output, quantity: str = "density", axis: str = "z", pixel
         Mean molecular weight for the temperature.
     progress : bool
         Show a tqdm progress bar (on stderr).
+    thickness : float, optional
+        Project a slab of this thickness (display length units: comoving Mpc/h for a
+        comoving box) about the centre, as :func:`galsph.analysis.maps.plot_map`.
 
     Returns
     -------
@@ -201,8 +204,9 @@ def make_movie(outdir, output, quantity: str = "density", axis: str = "z", pixel
 
     fields, captions, scale = [], [], "log"
     for path in tqdm(paths, desc="rendering", unit="frame", disable=not progress):
-        gas = _read_snapshot(path)
-        grid = frame_grid(gas, quantity, axis, centre, width, pixels, mu)
+        gas = _read_snapshot(path, quantity)
+        slab = None if thickness is None else float(thickness) / gas["units"]["length"]
+        grid = frame_grid(gas, quantity, axis, centre, width, pixels, mu, thickness=slab)
         fields.append(grid["field"].astype(np.float32))
         captions.append(_time_text(gas["time"], gas["units"]))
         scale = grid["scale"]

@@ -296,3 +296,15 @@ def mesh_gravity(positions, masses, box_size, n_mesh, r_s, G, workers=1, targets
     acc, pot = field_at(positions, phi_k=phi_k)
     acc_b, pot_b = field_at(shifted, phi_k=phi_k * shift_phase.conj())
     return 0.5 * (acc + acc_b), 0.5 * (pot + pot_b)
+
+
+def cic_density(positions, masses, box_size: float, n_mesh: int) -> np.ndarray:
+    """The CIC mass density (mass / cell volume) of ``positions`` on the n_mesh^3 mesh of step
+    1, mesh points at c L / n_mesh; positions are folded into the box first (for analysis:
+    power spectra, :mod:`galsph.analysis.power`)."""
+    positions = np.mod(np.asarray(positions, dtype=np.float64), box_size)
+    positions[positions >= box_size] = 0.0  # np.mod can round up to L
+    inv_cell = n_mesh / box_size
+    order, start = _slab_order(positions, n_mesh, inv_cell)
+    return _deposit(positions, np.ascontiguousarray(masses, dtype=np.float64), order, start,
+                    n_mesh, inv_cell)

@@ -48,9 +48,14 @@ class RunOutputs:
         else:
             self.snapshot_times = output_times(snap_first, snap_delta, self.time_begin,
                                                self.time_end)
-        if comoving and (not self.snapshot_times.size or self.snapshot_times[-1] < self.time_end):
-            # SWIFT and GADGET write a comoving run's last snapshot at a_end
-            self.snapshot_times = np.append(self.snapshot_times, self.time_end)
+        if comoving:
+            # SWIFT and GADGET write a comoving run's last snapshot at a_end; a listed time
+            # within rounding of it (a ratio chosen to land there) is that snapshot
+            tolerance = 1e-12 * (self.time_end - self.time_begin)
+            if self.snapshot_times.size and self.snapshot_times[-1] >= self.time_end - tolerance:
+                self.snapshot_times[-1] = self.time_end
+            else:
+                self.snapshot_times = np.append(self.snapshot_times, self.time_end)
         self.statistics_times = output_times(stats_first, stats_delta, self.time_begin,
                                              self.time_end)
         self.previous_end = previous_end

@@ -156,14 +156,15 @@ from galsph.scenes import (evrard, halo, hernquist, noh, plummer, sedov, sod,  #
                            strong_shock)
 from galsph.scenes import (close_encounter, cold_collapse, density_spread,  # noqa: E402
                            heavy_particle)
-from galsph.scenes import constant_volume, zeldovich  # noqa: E402
+from galsph.scenes import constant_volume, cosmo, zeldovich  # noqa: E402
 
 SCENES = {plummer.NAME: plummer, hernquist.NAME: hernquist, halo.NAME: halo,
           evrard.NAME: evrard,
           sod.NAME: sod, strong_shock.NAME: strong_shock, sedov.NAME: sedov, noh.NAME: noh,
           cold_collapse.NAME: cold_collapse, close_encounter.NAME: close_encounter,
           heavy_particle.NAME: heavy_particle, density_spread.NAME: density_spread,
-          zeldovich.NAME: zeldovich, constant_volume.NAME: constant_volume}
+          zeldovich.NAME: zeldovich, constant_volume.NAME: constant_volume,
+          cosmo.NAME: cosmo}
 
 
 def scene_by_name(name: str):

@@ -181,8 +181,9 @@ def box_parameter_layer(cosmology, convention: str, mesh_side_length: int,
 
 
 def box_ic(cosmology, convention: str, box_size: float, positions, velocities,
-           masses, part_type: int, softening: float, parameters: dict, physics: dict,
-           internal_energy=None, smoothing_length=None) -> SceneIC:
+           masses, part_type, softening, parameters: dict, physics: dict,
+           internal_energy=None, smoothing_length=None, ids=None,
+           extra_header: dict | None = None) -> SceneIC:
     """A comoving box's :class:`SceneIC` from h-free values at a_begin, in ``convention``.
 
     Parameters
@@ -196,35 +197,42 @@ def box_ic(cosmology, convention: str, box_size: float, positions, velocities,
     positions, velocities : (N, 3) arrays
         Comoving positions (in the box) and peculiar velocities, h-free.
     masses : float or (N,) array
-    part_type : int
-        GAS or DARK_MATTER (all particles one type), IDs 1..N in input order.
-    softening : float
-        Comoving Plummer-equivalent softening (h-free), every particle's ``Softening``.
-    internal_energy, smoothing_length : (N,) arrays, gas only
+    part_type : int or (N,) array
+        GAS or DARK_MATTER, for all particles or each.
+    softening : float or (N,) array
+        Comoving Plummer-equivalent softening (h-free), the ``Softening`` field.
+    internal_energy, smoothing_length : arrays of the gas particles (input order)
         Physical u and comoving support radius.
+    ids : (N,) array or None
+        ParticleIDs (default 1..N in input order).
+    extra_header : dict or None
+        Further ``/Header`` attributes.
     """
     a, h = cosmology.a_begin, cosmology.h
     n = len(positions)
+    part_type = np.broadcast_to(np.asarray(part_type, np.int8), (n,))
+    holds_gas = bool(np.any(part_type == GAS))
     fields = {"Coordinates": positions, "Masses": np.broadcast_to(masses, (n,)),
-              "Softening": np.full(n, float(softening)), "BoxSize": np.array(box_size)}
+              "Softening": np.broadcast_to(np.asarray(softening, np.float64), (n,)),
+              "BoxSize": np.array(box_size)}
     velocities = np.asarray(velocities, dtype=np.float64)
-    if part_type == GAS:
+    if holds_gas:
         fields.update(InternalEnergy=internal_energy, SmoothingLength=smoothing_length)
-    header_cosmology = extra_header = None
+    header_cosmology = None
+    extra_header = dict(extra_header or {})
     if convention == "gadget":
         fields = h_scaled_fields(fields, h)
         velocities = gadget_from_peculiar_velocity(velocities, a)
         header_cosmology = {"Omega0": cosmology.Omega_m, "OmegaLambda": cosmology.Omega_lambda,
                             "HubbleParam": h}
-        extra_header = {"OmegaBaryon": np.float64(cosmology.Omega_b)}
-    gas = {name: fields[name] for name in ("InternalEnergy", "SmoothingLength")
-           if part_type == GAS}
+        extra_header["OmegaBaryon"] = np.float64(cosmology.Omega_b)
+    gas = {name: fields[name] for name in ("InternalEnergy", "SmoothingLength") if holds_gas}
     particles = Particles.from_arrays(fields["Coordinates"], velocities, fields["Masses"],
-                                      part_type=np.full(n, part_type, np.int8),
+                                      part_type=part_type, ids=ids,
                                       softening=fields["Softening"], **gas)
     return SceneIC(particles=particles, units=cosmology.units, parameters=parameters,
                    box_size=float(fields["BoxSize"]), time=a, redshift=1.0 / a - 1.0,
-                   header_cosmology=header_cosmology, extra_header=extra_header,
+                   header_cosmology=header_cosmology, extra_header=extra_header or None,
                    physics=dict(physics))
 
 
