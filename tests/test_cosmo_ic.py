@@ -1,155 +1,167 @@
-"""Cosmological initial conditions (``galsph ic cosmo``): the Gaussian field against its input
-P(k), the displacements and velocities against linear theory, 2LPT against an exact second-order
-solution, and the gas / dark-matter pair (issue 15, DESIGN §4 "cosmological box")."""
+"""IC conventions of comoving runs (galsph.io.cosmo_ic): h-factors, GADGET's sqrt(a) velocities,
+the internal p = a² dx/dt, and the cosmology of a GADGET-format header."""
 
+import h5py
 import numpy as np
 import pytest
-from scipy import stats
-from scipy.spatial import cKDTree
 
-from galsph.analysis.power import snapshot_power
+from galsph.config import resolve_parameters
 from galsph.cosmology import Cosmology
-from galsph.io.comoving_snapshot import read_comoving_snapshot
-from galsph.references.linear_power import LinearPower
-from galsph.scenes import cosmo, write_scene_ic
-from galsph.scenes.boxes import minimum_image
-from galsph.units import gas_temperature
+from galsph.io.cosmo_ic import (cleaned_ic_fields, cosmology_from_header,
+                                gadget_from_peculiar_velocity, h_factor_exponent,
+                                h_free_fields, h_scaled_fields, momentum_from_peculiar_velocity,
+                                peculiar_from_gadget_velocity, peculiar_velocity_from_momentum)
 
-N_SIDE, BOX = 32, 100.0
-
-
-@pytest.fixture(scope="module")
-def dm_box(tmp_path_factory):
-    path = tmp_path_factory.mktemp("cosmo") / "dm.hdf5"
-    write_scene_ic(cosmo, cosmo.make_ic(n_side=N_SIDE, box_size=BOX, lpt=1, seed=4), path)
-    return path
+H = 0.7
+A = 0.04  # scale factor of the synthetic IC (z = 24)
+GAMMA = 5.0 / 3.0
 
 
-def background_of(parameters):
-    c = parameters["Cosmology"]
-    return Cosmology(c["h"], c["Omega_cdm"], c["Omega_b"], c["Omega_lambda"], c["a_begin"])
+def gadget_particles():
+    """Three gas particles as a GADGET-format IC holds them (h-units, u = sqrt(a) dx/dt).
+
+    h-free (h = 0.7) they are at (10, 20, 30), (1, 0, 0.1), (5, 5, 5) in a box of 100, of
+    masses 1, 2, 3, density 0.5 and peculiar velocity (100, -50, 0), in internal units.
+    """
+    return {
+        "Coordinates": np.array([[7.0, 14.0, 21.0], [0.7, 0.0, 0.07], [3.5, 3.5, 3.5]]),
+        "Velocities": np.array([[100.0, -50.0, 0.0]] * 3) / np.sqrt(A),
+        "Masses": np.array([0.7, 1.4, 2.1]),
+        "SmoothingLength": np.array([0.07, 0.14, 0.21]),
+        "InternalEnergy": np.array([10.0, 20.0, 30.0]),
+        "Density": np.full(3, 0.5 / H ** 2),
+        "ParticleIDs": np.array([1, 2, 3], dtype=np.uint64),
+        "BoxSize": np.array(70.0),
+    }
 
 
-def test_the_field_has_the_input_power_within_cosmic_variance(dm_box):
-    """chi^2 of the measured P(k) against P_lin(k) D(a_start)^2 over the complete shells below
-    the particles' Nyquist wave number, each with its cosmic variance 2 / modes."""
-    result = snapshot_power(dm_box)
-    spectrum = result["dark_matter"]
-    background = background_of(result["parameters"])
-    linear = LinearPower.from_parameters(result["parameters"])
-    expected = linear.power(spectrum["k"]) * background.growth_factor(result["a"]) ** 2
-    k_nyquist = np.pi * N_SIDE / BOX
-    complete = spectrum["k"] + 0.5 * spectrum["k_fundamental"] < k_nyquist
-    sigma = expected * np.sqrt(2.0 / spectrum["modes"])
-    chi2 = np.sum(((spectrum["power"] - expected) / sigma)[complete] ** 2)
-    dof = int(np.count_nonzero(complete))
-    assert dof >= 12
-    # measured 16.3 for 15 shells; the two-sided 0.1 % bounds of chi^2(15) are 3.5 and 37.7
-    assert stats.chi2.ppf(0.001, dof) < chi2 < stats.chi2.ppf(0.999, dof), (chi2, dof)
+def test_h_exponents_follow_swifts_rule():
+    """Minus the sum of mass, length and time exponents (SWIFT src/units.c)."""
+    expected = {"Coordinates": -1, "SmoothingLength": -1, "Softening": -1, "BoxSize": -1,
+                "Masses": -1, "Velocities": 0, "InternalEnergy": 0, "Potential": 0,
+                "Density": 2, "Acceleration": 1, "ParticleIDs": 0}
+    assert {name: h_factor_exponent(name) for name in expected} == expected
+    # A = P / rho^gamma = (gamma - 1) u rho^(1 - gamma): u has no h, rho h^2
+    assert h_factor_exponent("Entropy", GAMMA) == pytest.approx(2 * (1 - GAMMA), abs=1e-15)
+    with pytest.raises(KeyError, match="Temperature"):
+        h_factor_exponent("Temperature")
 
 
-def test_displacements_and_velocities_follow_linear_theory(dm_box):
-    """1LPT: rms |x - q| against the ensemble expectation D sqrt(sum_k P / (V k^2)) over the
-    mesh's modes (within 3 of its realisation scatter), and v = a H f (x - q) per particle."""
-    snap = read_comoving_snapshot(dm_box)
-    p = snap.parameters
-    h = p["Cosmology"]["h"]
-    mpc_h = 1000.0 / h  # kpc per Mpc/h
-    q = cosmo.lattice(N_SIDE, snap.box_size)[0]
-    order = np.argsort(snap.dark_matter["ParticleIDs"])
-    x = snap.dark_matter["Coordinates"][order]
-    v = snap.dark_matter["Velocities"][order]
-    displacement = minimum_image(x - q, snap.box_size)
-    background = background_of(p)
-    a = snap.a
-    rate = a * background.hubble(a) * background.growth_rate(a)
-    np.testing.assert_allclose(v, rate * displacement, rtol=1e-9, atol=1e-9 * np.abs(v).max())
-    kx, ky, kz = cosmo.wave_numbers(N_SIDE, BOX)
-    k = np.sqrt(kx ** 2 + ky ** 2 + kz ** 2)
-    inside = (k > 0) & (k < np.pi * N_SIDE / BOX * (1 - 1e-12))
-    terms = LinearPower.from_parameters(p).power(k[inside]) / BOX ** 3 / k[inside] ** 2
-    d = background.growth_factor(a)
-    expected = d ** 2 * terms.sum()
-    # each |delta_k|^2 is exponential (mean P / V) and k, -k are one mode: the sum's variance
-    # is sum over pairs (2 t)^2 = sum over all modes 2 t^2
-    scatter = d ** 2 * np.sqrt(2.0 * np.sum(terms ** 2))
-    measured = np.mean(np.sum(displacement ** 2, axis=1)) / mpc_h ** 2
-    # measured 0.43 scatter away
-    assert abs(measured - expected) < 3.0 * scatter, (measured, expected, scatter)
+def test_h_free_fields_known_numbers_and_round_trip():
+    fields = gadget_particles()
+    before = {name: values.copy() for name, values in fields.items()}
+    free = h_free_fields(fields, H)
+    np.testing.assert_allclose(free["Coordinates"], [[10, 20, 30], [1, 0, 0.1], [5, 5, 5]],
+                               rtol=1e-15)
+    np.testing.assert_allclose(free["Masses"], [1, 2, 3], rtol=1e-15)
+    np.testing.assert_allclose(free["SmoothingLength"], [0.1, 0.2, 0.3], rtol=1e-15)
+    np.testing.assert_allclose(free["Density"], 0.5, rtol=1e-15)
+    assert free["BoxSize"] == pytest.approx(100.0, rel=1e-15)
+    # no h in velocities and specific energies
+    np.testing.assert_array_equal(free["Velocities"], fields["Velocities"])
+    np.testing.assert_array_equal(free["InternalEnergy"], fields["InternalEnergy"])
+    assert free["ParticleIDs"].dtype == np.uint64
+    np.testing.assert_array_equal(free["ParticleIDs"], [1, 2, 3])
+    # the input is untouched, and the inverse restores it (measured 2.2e-16)
+    for name, values in before.items():
+        np.testing.assert_array_equal(fields[name], values)
+    back = h_scaled_fields(free, H)
+    for name, values in before.items():
+        np.testing.assert_allclose(back[name], values, rtol=4e-16, atol=0)
 
 
-def test_second_order_displacement_of_two_crossed_waves_is_exact():
-    """delta = A cos(k1 x) + B cos(k2 y): phi2's source is A B cos(k1 x) cos(k2 y), so psi2_x =
-    A B k1 sin(k1 x) cos(k2 y) / (k1^2 + k2^2) (and x <-> y), psi2_z = 0; psi1 = (A sin(k1 x) /
-    k1, B sin(k2 y) / k2, 0)."""
-    n, box = 16, 10.0
-    k1, k2 = 2 * np.pi / box, 3 * 2 * np.pi / box
-    A, B = 0.3, 0.2
-    grid = np.arange(n) * box / n
-    x, y, _ = np.meshgrid(grid, grid, grid, indexing="ij")
-    delta = A * np.cos(k1 * x) + B * np.cos(k2 * y)
-    delta_k = np.fft.fftn(delta) / n ** 3
-    psi1, psi2 = cosmo.lpt_fields(delta_k, box, 0.0, True)
-    np.testing.assert_allclose(psi1[..., 0], -A * np.sin(k1 * x) / k1, atol=1e-14)
-    np.testing.assert_allclose(psi1[..., 1], -B * np.sin(k2 * y) / k2, atol=1e-14)
-    k_sum = k1 ** 2 + k2 ** 2
-    np.testing.assert_allclose(psi2[..., 0], A * B * k1 * np.sin(k1 * x) * np.cos(k2 * y) / k_sum,
-                               atol=1e-15)
-    np.testing.assert_allclose(psi2[..., 1], A * B * k2 * np.cos(k1 * x) * np.sin(k2 * y) / k_sum,
-                               atol=1e-15)
-    np.testing.assert_allclose(psi2[..., 2], 0.0, atol=1e-15)
-    # the same field half a cell on (the DM lattice) by the phase shift
-    shifted1, shifted2 = cosmo.lpt_fields(delta_k, box, 0.5, True)
-    xs = x + 0.5 * box / n
-    ys = y + 0.5 * box / n
-    np.testing.assert_allclose(shifted2[..., 0],
-                               A * B * k1 * np.sin(k1 * xs) * np.cos(k2 * ys) / k_sum, atol=1e-15)
+def test_h_free_density_is_mass_over_volume():
+    """The exponents are dimensionally consistent: rho = m / L^3 and A = (gamma-1) u rho^(1-gamma)
+    hold before and after."""
+    mass, length, energy = 0.7, 3.5, 12.0
+    in_h_units = {"Masses": np.array(mass), "Coordinates": np.array(length),
+                  "Density": np.array(mass / length ** 3), "InternalEnergy": np.array(energy),
+                  "Entropy": np.array((GAMMA - 1) * energy * (mass / length ** 3) ** (1 - GAMMA))}
+    free = h_free_fields(in_h_units, H, GAMMA)
+    density = free["Masses"] / free["Coordinates"] ** 3
+    assert free["Density"] == pytest.approx(density, rel=1e-15)
+    entropy = (GAMMA - 1) * free["InternalEnergy"] * density ** (1 - GAMMA)
+    assert free["Entropy"] == pytest.approx(entropy, rel=1e-15)
 
 
-def test_second_order_grows_as_D1_squared(tmp_path):
-    """|x_2LPT - x_1LPT| / |x_1LPT - q| grows in proportion to D1 (times Omega_m(a)^(-1/143)):
-    2LPT differs from 1LPT at the next order, with the sign that deepens the wells."""
-    ratios = {}
-    for z in (49.0, 24.0):
-        runs = {}
-        for order in (1, 2):
-            made = cosmo.make_ic(n_side=16, box_size=BOX, lpt=order, z_start=z, seed=2)
-            p = made.particles
-            runs[order] = p.Coordinates[np.argsort(p.ParticleIDs)]
-        q = cosmo.lattice(16, made.box_size)[0]
-        first = np.sqrt(np.mean(np.sum(minimum_image(runs[1] - q, made.box_size) ** 2, 1)))
-        second = np.sqrt(np.mean(np.sum(minimum_image(runs[2] - runs[1], made.box_size) ** 2,
-                                        1)))
-        background = background_of(made.parameters)
-        d = background.growth_factor(1 / (1 + z))
-        d2_ratio, _ = cosmo.second_order_growth(background, 1 / (1 + z))
-        ratios[z] = (second / first, d * abs(d2_ratio))
-    measured = ratios[24.0][0] / ratios[49.0][0]
-    expected = ratios[24.0][1] / ratios[49.0][1]
-    assert measured == pytest.approx(expected, rel=1e-12)
-    assert 1e-3 < ratios[49.0][0] < 0.1
+def test_velocity_conventions():
+    """GADGET u = sqrt(a) dx/dt, peculiar v = a dx/dt, internal p = a^2 dx/dt."""
+    dx_dt = np.array([[3.0, -1.0, 0.5]])
+    gadget, peculiar, momentum = np.sqrt(A) * dx_dt, A * dx_dt, A ** 2 * dx_dt
+    np.testing.assert_allclose(peculiar_from_gadget_velocity(gadget, A), peculiar, rtol=1e-15)
+    np.testing.assert_allclose(gadget_from_peculiar_velocity(peculiar, A), gadget, rtol=1e-15)
+    np.testing.assert_allclose(momentum_from_peculiar_velocity(peculiar, A), momentum,
+                               rtol=1e-15)
+    np.testing.assert_allclose(peculiar_velocity_from_momentum(momentum, A), peculiar,
+                               rtol=1e-15)
+    # GADGET-2 init.c: P.Vel = sqrt(a) a u
+    np.testing.assert_allclose(
+        momentum_from_peculiar_velocity(peculiar_from_gadget_velocity(gadget, A), A),
+        A ** 1.5 * gadget, rtol=1e-15)
+    with pytest.raises(ValueError, match="a must be a positive"):
+        peculiar_from_gadget_velocity(gadget, 0.0)
 
 
-def test_gas_and_dark_matter_pair(tmp_path):
-    """--gas: equal counts, the cosmic baryon fraction, distinct positions, the CMB-coupled
-    temperature, and a file that reads back with the input cosmology."""
-    path = tmp_path / "box.hdf5"
-    write_scene_ic(cosmo, cosmo.make_ic(n_side=16, box_size=25.0, gas=True), path)
-    snap = read_comoving_snapshot(path)
-    c = snap.parameters["Cosmology"]
-    gas, dm = snap.gas, snap.dark_matter
-    assert len(gas["Masses"]) == len(dm["Masses"]) == 16 ** 3
-    fraction = gas["Masses"].sum() / (gas["Masses"].sum() + dm["Masses"].sum())
-    assert fraction == pytest.approx(c["Omega_b"] / (c["Omega_b"] + c["Omega_cdm"]),
-                                     rel=1e-12)
-    points = np.concatenate([gas["Coordinates"], dm["Coordinates"]])
-    distance, _ = cKDTree(np.mod(points, snap.box_size), boxsize=snap.box_size).query(points,
-                                                                                       k=2)
-    spacing = snap.box_size / 16
-    assert distance[:, 1].min() > 0.2 * spacing  # measured 0.42 spacings
-    # neutral primordial gas, mu = 4 / (1 + 3 X): T_CMB (1 + z_dec) ((1 + z) / (1 + z_dec))^2
-    T = gas_temperature(gas["InternalEnergy"] * snap.units.velocity_cgs ** 2, 5 / 3,
-                        cosmo.NEUTRAL_MU)
-    np.testing.assert_allclose(T, 2.7255 * 50 ** 2 / 151, rtol=1e-12)
-    assert snap.h == pytest.approx(0.6766) and snap.a == pytest.approx(0.02)
-    assert snap.parameters["LinearPower"]["sigma8"] == pytest.approx(0.8102)
+@pytest.mark.parametrize("cleanup_h, cleanup_velocity", [(0, 0), (1, 0), (0, 1), (1, 1)])
+def test_cleaned_ic_fields_as_swift_reads_them(cleanup_h, cleanup_velocity):
+    fields = gadget_particles()
+    cleaned = cleaned_ic_fields(fields, h=H, a=A, cleanup_h_factors=cleanup_h,
+                                cleanup_velocity_factors=cleanup_velocity)
+    length_factor = 1 / H if cleanup_h else 1.0
+    np.testing.assert_allclose(cleaned["Coordinates"], fields["Coordinates"] * length_factor,
+                               rtol=1e-15)
+    assert cleaned["BoxSize"] == pytest.approx(70.0 * length_factor, rel=1e-15)
+    np.testing.assert_allclose(cleaned["Density"], fields["Density"] * (H ** 2 if cleanup_h
+                                                                        else 1.0), rtol=1e-15)
+    # velocities: only the sqrt(a) flag touches them; with it they are the peculiar (100, -50, 0)
+    expected = [[100.0, -50.0, 0.0]] * 3 if cleanup_velocity else fields["Velocities"]
+    np.testing.assert_allclose(cleaned["Velocities"], expected, rtol=1e-15, atol=1e-12)
+    assert cleaned["ParticleIDs"].dtype == np.uint64
+    assert cleaned["Coordinates"] is not fields["Coordinates"]
+
+
+def test_cleaned_ic_fields_rejects_bad_flags():
+    with pytest.raises(ValueError, match="cleanup_h_factors"):
+        cleaned_ic_fields(gadget_particles(), h=H, a=A, cleanup_h_factors=2)
+    with pytest.raises(ValueError, match="h must be a positive"):
+        cleaned_ic_fields(gadget_particles(), h=0.0, a=A, cleanup_h_factors=1)
+
+
+def music_header():
+    """The cosmology attributes a MUSIC / monofonIC GADGET-HDF5 file writes (numpy types)."""
+    return {"Omega0": np.float64(0.3), "OmegaLambda": np.float64(0.7),
+            "OmegaBaryon": np.float64(0.045), "HubbleParam": np.float64(H),
+            "Time": np.float64(1 / 51), "Redshift": np.float64(50.0),
+            "BoxSize": np.float64(100.0)}
+
+
+def test_cosmology_from_header(tmp_path):
+    path = tmp_path / "music.hdf5"
+    with h5py.File(path, "w") as handle:
+        group = handle.create_group("Header")
+        for key, value in music_header().items():
+            group.attrs[key] = value
+        group.attrs["OmegaLambda"] = np.array([0.7])  # a one-element array, as some writers do
+    with h5py.File(path, "r") as handle:
+        cosmology = cosmology_from_header(dict(handle["Header"].attrs))
+    assert cosmology == pytest.approx({"h": H, "Omega_cdm": 0.255, "Omega_b": 0.045,
+                                       "Omega_lambda": 0.7, "a_begin": 1 / 51}, rel=1e-15)
+    assert all(type(value) is float for value in cosmology.values())
+    # the header as a parameter layer builds the background
+    parameters = resolve_parameters(({"Cosmology": cosmology}, "header"))
+    background = Cosmology.from_parameters(parameters)
+    assert background.Omega_m == pytest.approx(0.3, rel=1e-15) and background.a_end == 1.0
+
+
+def test_cosmology_from_header_absent_or_partial():
+    assert cosmology_from_header({}) is None
+    assert cosmology_from_header({"Omega0": 0.0, "OmegaLambda": 0.0, "HubbleParam": 1.0}) is None
+    header = music_header()
+    del header["OmegaBaryon"], header["Time"]
+    assert cosmology_from_header(header) == {"h": H, "Omega_cdm": 0.3, "Omega_b": 0.0,
+                                             "Omega_lambda": 0.7}
+    del header["HubbleParam"]
+    with pytest.raises(ValueError, match="HubbleParam is missing"):
+        cosmology_from_header(header)
+    with pytest.raises(ValueError, match="OmegaBaryon"):
+        cosmology_from_header({**music_header(), "OmegaBaryon": 0.5})
