@@ -139,14 +139,11 @@ def command_plot(args):
             from galsph.analysis.cosmo_figures import plot_mass_function
 
             result = plot_mass_function(args.snapshot, args.output)
-            for particles in (20, 50, 100):
+            for particles, found, tinker, press in result["counts"]:
                 mass = particles * result["particle_mass"]
-                index = np.searchsorted(result["thresholds"], mass * (1 - 1e-9))
-                if index < len(result["thresholds"]):
-                    print(f"M200c >= {result['thresholds'][index]:.3e} Msun/h ({particles} "
-                          f"particles): {result['found'][index]} halos, Tinker et al. 2008 "
-                          f"expects {result['tinker'][index]:.1f}, Press-Schechter "
-                          f"{result['press_schechter'][index]:.1f}")
+                print(f"M200c >= {mass:.3e} Msun/h ({particles} particles' mass): {found} "
+                      f"halos (Poisson +-{np.sqrt(found):.1f}), Tinker et al. 2008 expects "
+                      f"{tinker:.1f}, Press-Schechter {press:.1f}")
         elif args.figure == "profiles":
             plot_profiles(args.outdir, args.output)
         else:

@@ -169,8 +169,8 @@ def test_power_and_halo_commands(gas_box, tmp_path):
 def test_the_shipped_box_runs_to_z_0_with_the_halos_of_tinker(tmp_path):
     """ics/cosmo_box.hdf5 (2 x 32^3, 50 Mpc/h, Planck18, z = 49) with its own parameters, as
     the README's command: to a = 1, Layzer-Irvine within the 2 % bound of the comoving issue
-    (measured 6.4e-3), and the halos above 50 particles' mass (M200c) against Tinker et al.
-    2008 within 2 Poisson sigma (measured 28 against 26.8)."""
+    (measured 6.3e-3), and the halos above 50 particles' mass (M200c) against Tinker et al.
+    2008 within 2 Poisson sigma (measured 30 against 26.8; 366 s alone on 2 cores)."""
     from pathlib import Path
 
     from galsph.analysis.cosmo_figures import expected_counts

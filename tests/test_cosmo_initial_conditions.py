@@ -44,7 +44,7 @@ def test_the_field_has_the_input_power_within_cosmic_variance(dm_box):
     chi2 = np.sum(((spectrum["power"] - expected) / sigma)[complete] ** 2)
     dof = int(np.count_nonzero(complete))
     assert dof >= 12
-    # measured 16.3 for 15 shells; the two-sided 0.1 % bounds of chi^2(15) are 3.5 and 37.7
+    # measured 15.5 for 15 shells; the two-sided 0.1 % bounds of chi^2(15) are 3.5 and 37.7
     assert stats.chi2.ppf(0.001, dof) < chi2 < stats.chi2.ppf(0.999, dof), (chi2, dof)
 
 
@@ -74,7 +74,7 @@ def test_displacements_and_velocities_follow_linear_theory(dm_box):
     # is sum over pairs (2 t)^2 = sum over all modes 2 t^2
     scatter = d ** 2 * np.sqrt(2.0 * np.sum(terms ** 2))
     measured = np.mean(np.sum(displacement ** 2, axis=1)) / mpc_h ** 2
-    # measured 0.43 scatter away
+    # measured 0.29 scatters below (0.0354 against 0.0373 (Mpc/h)^2, scatter 0.0068)
     assert abs(measured - expected) < 3.0 * scatter, (measured, expected, scatter)
 
 
@@ -127,7 +127,7 @@ def test_second_order_grows_as_D1_squared(tmp_path):
     measured = ratios[24.0][0] / ratios[49.0][0]
     expected = ratios[24.0][1] / ratios[49.0][1]
     assert measured == pytest.approx(expected, rel=1e-12)
-    assert 1e-3 < ratios[49.0][0] < 0.1
+    assert 0.002 < ratios[49.0][0] < 0.008  # measured 0.0040 at z = 49 (0.0079 at z = 24)
 
 
 def test_gas_and_dark_matter_pair(tmp_path):
@@ -146,7 +146,7 @@ def test_gas_and_dark_matter_pair(tmp_path):
     distance, _ = cKDTree(np.mod(points, snap.box_size), boxsize=snap.box_size).query(points,
                                                                                        k=2)
     spacing = snap.box_size / 16
-    assert distance[:, 1].min() > 0.2 * spacing  # measured 0.42 spacings
+    assert distance[:, 1].min() > 0.3 * spacing  # measured 0.78 spacings
     # neutral primordial gas, mu = 4 / (1 + 3 X): T_CMB (1 + z_dec) ((1 + z) / (1 + z_dec))^2
     T = gas_temperature(gas["InternalEnergy"] * snap.units.velocity_cgs ** 2, 5 / 3,
                         cosmo.NEUTRAL_MU)

@@ -1,8 +1,8 @@
 """Figures of a cosmological box: P(k) at every snapshot against linear theory, and the halo
 mass function against Tinker et al. (2008) and Press & Schechter (1974).
 
-- :func:`plot_power`: dark matter and gas P(k) (:mod:`galsph.analysis.power`) of every snapshot
-  of a run, coloured by redshift, with the linear P(k) D(a)^2 of the run's cosmology
+- :func:`plot_power`: dark matter and gas P(k) (:mod:`galsph.analysis.power`) of the snapshots
+  of a run (at most :data:`MAX_CURVES`, evenly spaced), coloured by redshift, with the linear P(k) D(a)^2 of the run's cosmology
   (:class:`galsph.references.linear_power.LinearPower`, D from
   :class:`galsph.cosmology.Cosmology`) as dashed lines and each snapshot's shot noise as a
   dotted line (it is not subtracted).
@@ -22,8 +22,12 @@ import numpy as np
 from matplotlib import colormaps
 from matplotlib.colors import LogNorm
 from matplotlib.figure import Figure
+from matplotlib.ticker import NullFormatter
 
 from galsph.analysis.maps import _save_figure
+
+MAX_CURVES = 9
+"""Snapshots drawn by :func:`plot_power` (evenly spaced through the run)."""
 
 
 def _background(parameters):
@@ -44,11 +48,16 @@ def snapshots_of(outdir) -> list[str]:
 
 
 def plot_power(outdir, output, n_mesh: int | None = None) -> dict:
-    """P(k) of every snapshot of ``outdir`` with linear theory (module docstring)."""
+    """P(k) of the snapshots of ``outdir`` with linear theory (module docstring)."""
     from galsph.analysis.power import snapshot_power
     from galsph.references.linear_power import LinearPower
 
-    spectra = [snapshot_power(path, n_mesh) for path in snapshots_of(outdir)]
+    paths = snapshots_of(outdir)
+    if len(paths) > MAX_CURVES:
+        # evenly spaced in ln a (the snapshots' own spacing), first and last included
+        paths = [paths[i] for i in np.unique(np.linspace(0, len(paths) - 1, MAX_CURVES)
+                                             .round().astype(int))]
+    spectra = [snapshot_power(path, n_mesh) for path in paths]
     parameters = spectra[0]["parameters"]
     background = _background(parameters)
     try:
@@ -76,6 +85,7 @@ def plot_power(outdir, output, n_mesh: int | None = None) -> dict:
                    color="grey", lw=0.6, label="particle Nyquist")
         ax.set_xlabel(r"$k$ [$h$/Mpc]")
         ax.set_ylabel(r"$P(k)$ [(Mpc/$h$)$^3$]")
+        ax.xaxis.set_minor_formatter(NullFormatter())
         ax.set_title(f"{name.replace('_', ' ')}: measured (solid), linear $P\\,D^2$ (dashed)",
                      fontsize=9)
         ax.legend(fontsize=7, loc="lower left")
@@ -143,8 +153,16 @@ def plot_mass_function(snapshot, output, min_particles: int = 20) -> dict:
     ax.legend(fontsize=8)
     figure.tight_layout()
     _save_figure(figure, output)
+    counts = []
+    for particles in (20, 50, 100):
+        low = particles * unit
+        counts.append((particles, int(np.count_nonzero(masses >= low)),
+                       float(expected_counts(linear, low, catalogue["redshift"], volume)[0]),
+                       float(expected_counts(linear, low, catalogue["redshift"], volume,
+                                             "press74")[0])))
     return {"thresholds": thresholds, "found": found, "tinker": tinker, "press_schechter": press,
-            "catalogue": catalogue, "output": Path(output), "particle_mass": unit}
+            "counts": counts, "catalogue": catalogue, "output": Path(output),
+            "particle_mass": unit}
 
 
 __all__ = ["expected_counts", "plot_mass_function", "plot_power", "snapshots_of"]
