@@ -188,7 +188,7 @@ def test_unknown_scene_is_named(capsys):
     from galsph.cli import main
 
     assert main(["accuracy", "noh", "--quick"]) == 2
-    assert "evrard, plummer, sedov, sod, zeldovich" in capsys.readouterr().err
+    assert "box, evrard, plummer, sedov, sod, zeldovich" in capsys.readouterr().err
 
 
 @pytest.fixture(scope="module")
@@ -196,7 +196,7 @@ def quick_sweeps(tmp_path_factory):
     """Run each scene's quick sweep once through the command line (``galsph accuracy``)."""
     out = tmp_path_factory.mktemp("accuracy")
     results = {}
-    for scene in ("plummer", "sod", "sedov", "evrard", "zeldovich"):
+    for scene in ("plummer", "sod", "sedov", "evrard", "zeldovich", "box"):
         done = subprocess.run([sys.executable, "-m", "galsph", "accuracy", scene, "--quick",
                                "-o", str(out)], capture_output=True, text=True)
         assert done.returncode == 0, done.stderr
@@ -206,7 +206,7 @@ def quick_sweeps(tmp_path_factory):
     return out, results
 
 
-@pytest.mark.parametrize("scene", ["plummer", "sod", "sedov", "evrard", "zeldovich"])
+@pytest.mark.parametrize("scene", ["plummer", "sod", "sedov", "evrard", "zeldovich", "box"])
 def test_quick_sweep_rows_and_plot(quick_sweeps, scene):
     out, results = quick_sweeps
     rows = results[scene]

@@ -153,3 +153,56 @@ def test_gas_and_dark_matter_pair(tmp_path):
     np.testing.assert_allclose(T, 2.7255 * 50 ** 2 / 151, rtol=1e-12)
     assert snap.h == pytest.approx(0.6766) and snap.a == pytest.approx(0.02)
     assert snap.parameters["LinearPower"]["sigma8"] == pytest.approx(0.8102)
+
+
+def test_a_glass_pre_ic_is_tiled_and_displaced_by_the_interpolated_field(tmp_path):
+    """--glass: a "glass" that is the lattice itself (8^3 in a unit box, tiled 2^3 times to
+    16^3) gives the lattice IC's 1LPT displacements to round-off (its points lie on the finer
+    mesh; measured 5e-15 of the rms displacement); a glass whose count does not tile is refused
+    by name."""
+    import h5py
+
+    glass = tmp_path / "glass.hdf5"
+    points = cosmo.lattice(8, 1.0)[0]
+    with h5py.File(glass, "w") as handle:
+        handle.create_group("Header").attrs["BoxSize"] = 1.0
+        handle.create_group("PartType1").create_dataset("Coordinates", data=points)
+    options = {"n_side": 16, "box_size": 50.0, "lpt": 1, "seed": 3}
+    on_lattice = cosmo.make_ic(**options)
+    on_glass = cosmo.make_ic(glass=str(glass), **options)
+    box = on_lattice.box_size
+    q = cosmo.lattice(16, box)[0]
+    x = on_lattice.particles.Coordinates[np.argsort(on_lattice.particles.ParticleIDs)]
+    # the glass's own order: match each glass particle to its lattice point
+    qg = np.mod(cosmo.read_glass(glass, 16, 50.0) * (box / 50.0), box)
+    index = cKDTree(q, boxsize=box).query(qg)[1]
+    reference = minimum_image(x[index] - q[index], box)
+    moved = minimum_image(on_glass.particles.Coordinates - qg, box)
+    error = np.sqrt(np.mean(np.sum((moved - reference) ** 2, 1))
+                    / np.mean(np.sum(reference ** 2, 1)))
+    assert error < 1e-12, error
+    with h5py.File(glass, "w") as handle:
+        handle.create_group("Header").attrs["BoxSize"] = 1.0
+        handle.create_group("PartType1").create_dataset("Coordinates", data=points[:500])
+    with pytest.raises(ValueError, match="glass has 500 particles"):
+        cosmo.make_ic(glass=str(glass), **options)
+
+
+def test_displacements_at_off_mesh_points_match_the_fourier_sum():
+    """The glass path's interpolation (fields on the 2x finer mesh, cubic splines) against the
+    exact sum over the modes at random points, for a P ~ k^-2 field on 12^3 (measured 1.4e-3
+    of the rms displacement)."""
+    n, box = 12, 30.0
+    delta_k = cosmo.gaussian_field(n, box, lambda k: k ** -2.0, seed=5)
+    psi1, _ = cosmo.lpt_fields(cosmo.upsampled(delta_k), box, 0.0, False)
+    points = np.random.default_rng(2).uniform(0, box, (300, 3))
+    interpolated = cosmo._at_points(psi1, points, box)
+    kx, ky, kz = cosmo.wave_numbers(n, box)
+    k = np.stack(np.broadcast_arrays(kx, ky, kz), -1).reshape(-1, 3)
+    k2 = np.sum(k ** 2, 1)
+    k2[0] = 1.0
+    coefficients = (1j * k / k2[:, None]) * delta_k.reshape(-1)[:, None]
+    exact = np.real(np.exp(1j * points @ k.T) @ coefficients)
+    error = np.sqrt(np.mean(np.sum((interpolated - exact) ** 2, 1)) / np.mean(np.sum(exact ** 2,
+                                                                                     1)))
+    assert error < 4e-3, error

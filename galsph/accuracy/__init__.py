@@ -36,6 +36,18 @@ Errors:
   judged by the geometric mean of its drifts (one realisation does not decide: the drift
   varies by up to 2.4 times between seeds).
 
+- ``zeldovich`` (comoving gravity): the dark-matter plane wave at a_c / 2 against the exact
+  Zel'dovich solution (``position_rms_error``, ``velocity_rms_error``).
+- ``box`` (comoving gravity + SPH; scene ``cosmo``): a 2 x 16^3 gas + DM box in 25 Mpc/h to z =
+  0 against a run of the same IC at high accuracy (``Sweep.reference``: alpha 5e-4, mesh 4n,
+  r_cut_max 6, dt_max 2.5e-3), run once and reused: the rms ln(P / P_ref) of all matter below
+  the particles' Nyquist wave number (``power_error``) and the mean |ln(M200c / M200c,ref)| of
+  the ten most massive halos matched by rank (``halo_mass_error``), over alpha, the geometric
+  criterion, the mesh and dt_max.
+
+The wall time of a point is its run's, taken when the run ends: the comparison (a reference run,
+the direct-summation energies) is not in it.
+
 The energy error of a run with gravity takes its potential energy by direct summation over
 all pairs at each snapshot (:func:`energy_error_direct`), not from the run's tree potentials:
 their error moves W by more than the integration moves E at the default opening angle, so a

@@ -70,6 +70,8 @@ METRIC_LABELS = {
     "force_rms": "RMS |da|/|a| against direct summation",
     "position_rms_error": "rms |x - x_Zeldovich| / L",
     "velocity_rms_error": "rms |v_x - v_Zeldovich| / max |v_x|",
+    "power_error": "rms ln(P / P_ref) below k_Nyquist at z = 0",
+    "halo_mass_error": "mean |ln(M200c / M200c,ref)|, 10 largest halos",
 }
 
 

@@ -40,9 +40,10 @@ def _overrides(sweep: Sweep, knobs: dict) -> list[str]:
 PEAK_METRICS = {"E_kin_peak_error": "E_kin", "E_thermal_peak_error": "E_thermal"}
 
 
-def _scene_errors(sweep: Sweep, scene, outdir) -> dict:
-    """The sweep's error measures of one finished run."""
-    result = scene.compare(outdir)
+def _scene_errors(sweep: Sweep, scene, outdir, reference=None) -> dict:
+    """The sweep's error measures of one finished run (against the ``reference`` run's output
+    directory where the sweep has one)."""
+    result = scene.compare(outdir) if reference is None else scene.compare(outdir, reference)
     errors = {}
     for metric in sweep.metrics:
         if metric == "density_log_error":
@@ -79,6 +80,27 @@ def perturb_positions(made, seed: int, size: float = PERTURBATION) -> None:
         x[:] = np.mod(x, np.broadcast_to(np.asarray(made.box_size, dtype=np.float64), (3,)))
 
 
+def reference_run(sweep: Sweep, size, workdir: Path, seed=None) -> Path:
+    """The output directory of the sweep's high-accuracy run of the IC at ``size`` (run once,
+    then reused; ``Sweep.reference``)."""
+    from galsph.scenes import scene_by_name, write_scene_ic
+    from galsph.simulation import Simulation
+
+    case = workdir / (f"reference_{size}" + ("" if seed is None else f"_seed{seed}"))
+    outdir = case / "out"
+    if (case / "done").exists():
+        return outdir
+    case.mkdir(parents=True, exist_ok=True)
+    scene = scene_by_name(sweep.scene)
+    seeded = {} if seed is None else {"seed": int(seed)}
+    made = scene.make_ic(**{sweep.size_option: size}, **seeded, **sweep.ic_options)
+    write_scene_ic(scene, made, case / "ic.hdf5")
+    Simulation.from_ic(case / "ic.hdf5", output_dir=outdir, verbose=False,
+                       overrides=list(sweep.overrides) + list(sweep.reference)).run()
+    (case / "done").write_text("")
+    return outdir
+
+
 def run_point(sweep: Sweep, point: dict, workdir: Path) -> dict:
     """Make the IC, run it with the point's parameters, time it, measure its errors.
 
@@ -111,10 +133,13 @@ def run_point(sweep: Sweep, point: dict, workdir: Path) -> dict:
                       f"Snapshots:delta_time:{t_cross / 2!r}"]
     sim = Simulation.from_ic(ic, output_dir=case / "out", verbose=False, overrides=overrides)
     sim.run()
+    seconds = float(sim.timers.elapsed)  # before the comparison (a reference run, say)
     if sweep.scene == "plummer":
         errors = {"energy_error": energy_error_max(case / "out")}
     else:
-        errors = _scene_errors(sweep, scene, case / "out")
+        reference = reference_run(sweep, point["size"], workdir, point.get("seed")) \
+            if sweep.reference else None
+        errors = _scene_errors(sweep, scene, case / "out", reference)
     if sim.physics["gravity"] != "off" and "energy_error" in errors:
         # the statistics' tree-potential figure is kept beside it, to show what it adds
         errors["energy_error_tree"] = errors["energy_error"]
@@ -122,7 +147,7 @@ def run_point(sweep: Sweep, point: dict, workdir: Path) -> dict:
             case / "out", sim.units.G, sim.parameters["Snapshots"]["basename"])
     row = {"code": "galsph", "kind": "run", "N": int(made.particles.n),
            sweep.size_option: point["size"], **point["knobs"],
-           "wallclock_s": float(sim.timers.elapsed), "steps": int(sim.step_count), **errors,
+           "wallclock_s": seconds, "steps": int(sim.step_count), **errors,
            "default_parameters": int(point["default"]),
            "default": int(point["default"] and point["size"] == sweep.default_size), **seeded}
     if repeat is not None:

@@ -62,6 +62,10 @@ class Sweep:
     (:func:`~galsph.accuracy.fronts.measured_noise`)."""
     ic_options: dict = field(default_factory=dict)
     """Further ``make_ic`` options of every run (e.g. ``dark_matter`` for the Zel'dovich wave)."""
+    reference: tuple = ()
+    """Overrides of a high-accuracy run of the same IC, run once per size, that the scene's
+    ``compare(outdir, reference)`` measures every point against (the boxes, which have no exact
+    solution); empty: the scene's own reference solution."""
     realisations: tuple = ()
     """IC seeds (``make_ic(seed=...)``) every point is run for, where one realisation of the IC
     does not decide a comparison: the Plummer energy drift of one set of parameters varies by
@@ -157,6 +161,27 @@ SWEEPS = {
                     {"TimeIntegration:dt_max": (Scaled(2.0),)}, (8,),
                     ("position_rms_error", "velocity_rms_error"), repeats=0,
                     ic_options={"dark_matter": True, "a_end": 0.25}),
+    },
+    "box": {
+        # a cosmological box of gas and dark matter (galsph ic cosmo --gas, 25 Mpc/h: the
+        # shipped box's mass resolution at 2 x 16^3) to z = 0, against a run of the same IC at
+        # high accuracy; the box opens nodes with GADGET-2's relative criterion, whose accuracy
+        # knob is alpha (theta is swept through the geometric criterion at its default)
+        False: Sweep("cosmo", "n_side", (16,), 16,
+                     {"Gravity:alpha": (Scaled(0.25), Scaled(4.0)),
+                      "Gravity:opening": ("geometric",),
+                      "Gravity:mesh_side_length": (Scaled(0.5), Scaled(2.0)),
+                      "TimeIntegration:dt_max": (Scaled(0.5), Scaled(2.0))},
+                     (16,), ("power_error", "halo_mass_error"), repeats=0,
+                     ic_options={"gas": True, "box_size": 25.0},
+                     reference=("Gravity:alpha:0.0005", "Gravity:mesh_side_length:64",
+                                "Gravity:r_cut_max:6.0", "TimeIntegration:dt_max:0.0025")),
+        # the quick sweep: 2 x 8^3 to z = 3 (no halos yet: the power only)
+        True: Sweep("cosmo", "n_side", (8,), 8, {"TimeIntegration:dt_max": (Scaled(2.0),)},
+                    (8,), ("power_error",), repeats=0,
+                    ic_options={"gas": True, "box_size": 12.5, "a_end": 0.25},
+                    reference=("Gravity:alpha:0.0005", "Gravity:mesh_side_length:32",
+                               "Gravity:r_cut_max:6.0", "TimeIntegration:dt_max:0.0025")),
     },
     "plummer": {
         False: Sweep("plummer", "n_particles", (3000, 10000), 10000,

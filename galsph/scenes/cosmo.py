@@ -48,7 +48,8 @@ shift of its Fourier modes): two particles never share a position, each species 
 same field, and the masses are Omega_cdm / Omega_m and Omega_b / Omega_m of the mean mass per
 lattice cell (DM only: all of it). ``--glass FILE``: the Lagrangian points are a periodic glass
 (an HDF5 file with ``/Header/BoxSize`` and ``PartType1`` or ``PartType0`` ``Coordinates``;
-tiled t^3 times when its count m^3 divides n^3 as (n/m)^3), displaced by the mesh fields
+tiled t^3 times when its count m^3 divides n^3 as (n/m)^3), displaced by the fields made on a
+mesh twice as fine (the same modes, :func:`upsampled`; 2LPT's source then aliases less) and
 interpolated there with cubic splines (``scipy.ndimage.map_coordinates``, periodic); the gas
 uses the glass shifted by (d/2, d/2, d/2).
 
@@ -118,6 +119,9 @@ NEUTRAL_MU = 4.0 / (1.0 + 3.0 * HYDROGEN_FRACTION)
 DISPLACEMENT_WARNING = 0.3
 """Largest displacement, in lattice spacings, above which the IC warns."""
 NEIGHBOURS = 48
+GLASS_MESH_FACTOR = 2
+"""With a glass, the displacement fields are made on a mesh this many times finer (the same
+modes) before they are interpolated to the particles."""
 
 
 def realisation(name: str) -> dict:
@@ -216,6 +220,16 @@ def read_glass(path, n: int, box_size: float) -> np.ndarray:
                        axis=-1).reshape(-1, 1, 3)
     unit = np.mod(points / glass_box, 1.0)
     return ((unit[None, :, :] + offsets) * (box_size / tiles)).reshape(-1, 3)
+
+
+def upsampled(delta_k, factor: int = 2) -> np.ndarray:
+    """The same band-limited field on a mesh ``factor`` times finer (its modes copied, the new
+    ones zero): exact, so that interpolating it at off-mesh points errs far less."""
+    n = delta_k.shape[0]
+    m = np.fft.fftfreq(n, d=1.0 / n).astype(int) % (factor * n)
+    fine = np.zeros((factor * n,) * 3, dtype=complex)
+    fine[np.ix_(m, m, m)] = delta_k
+    return fine
 
 
 def _at_points(field, points, box_size):
@@ -330,7 +344,10 @@ def make_ic(*, n_side: int = DEFAULT_N_SIDE, box_size: float = DEFAULT_BOX,
     mean_mass = mean_comoving_density(background) * (box_h * h_mpc) ** 3 / n_side ** 3
     largest = 0.0
     for index, (part_type, shift) in enumerate(species):
-        psi1, psi2 = lpt_fields(delta_k, box_h, shift if glass is None else 0.0, lpt == 2)
+        if glass is None:
+            psi1, psi2 = lpt_fields(delta_k, box_h, shift, lpt == 2)
+        else:
+            psi1, psi2 = lpt_fields(upsampled(delta_k, GLASS_MESH_FACTOR), box_h, 0.0, lpt == 2)
         if glass_points is None:
             q = lattice(n_side, box_h)[0] + (shift - 0.5) * spacing_h
             psi1 = psi1.reshape(-1, 3)
@@ -386,6 +403,57 @@ def make_ic_from_args(args) -> SceneIC:
     return make_ic(**options_from_args(make_ic, args))
 
 
-__all__ = ["DESCRIPTION", "NAME", "PHYSICS", "add_arguments", "gas_temperature",
+# --- comparison with a reference run of the same IC ---
+
+HALOS_COMPARED = 10
+"""The most massive halos (by M_200c) whose masses :func:`compare` matches by rank."""
+
+
+def _last_snapshot(outdir):
+    from pathlib import Path
+
+    paths = sorted(Path(outdir).glob("snapshot_*.hdf5"))
+    if not paths:
+        raise ValueError(f"{outdir}: no snapshot_*.hdf5 files")
+    return paths[-1]
+
+
+def compare(outdir, reference) -> dict:
+    """Errors of a box run against a ``reference`` run of the same IC (its output directory),
+    both at their last snapshot (the ``galsph accuracy box`` measures).
+
+    - ``power_error``: rms over the shells below the particles' Nyquist wave number of
+      ln(P / P_ref) of all matter (:func:`galsph.analysis.power.snapshot_power`);
+    - ``halo_mass_error``: mean |ln(M_200c / M_200c,ref)| of the :data:`HALOS_COMPARED` most
+      massive halos matched by rank (the error of the cumulative mass function along M at fixed
+      abundance: the same IC forms the same halos); NaN when either run has none.
+
+    Also ``a`` and ``a_reference`` (they must agree), ``halos`` and ``halos_reference`` (counts
+    above 20 particles).
+    """
+    from galsph.analysis.halos import find_halos
+    from galsph.analysis.power import snapshot_power
+
+    run, ref = _last_snapshot(outdir), _last_snapshot(reference)
+    spectrum, spectrum_ref = snapshot_power(run), snapshot_power(ref)
+    if abs(spectrum["a"] / spectrum_ref["a"] - 1.0) > 1e-6:
+        raise ValueError(f"{run} is at a = {spectrum['a']}, the reference {ref} at "
+                         f"{spectrum_ref['a']}")
+    matter, matter_ref = spectrum["matter"], spectrum_ref["matter"]
+    n_side = (spectrum["box_size"] ** 3 / spectrum["dark_matter"]["shot_noise"]) ** (1 / 3)
+    below = matter["k"] < np.pi * round(n_side) / spectrum["box_size"]
+    power_error = float(np.sqrt(np.mean(np.log(matter["power"][below]
+                                                / matter_ref["power"][below]) ** 2)))
+    masses = [np.sort(find_halos(path)["m200c"])[::-1] for path in (run, ref)]
+    masses = [m[m > 0] for m in masses]
+    count = min(HALOS_COMPARED, len(masses[0]), len(masses[1]))
+    halo_error = float(np.mean(np.abs(np.log(masses[0][:count] / masses[1][:count])))) \
+        if count else float("nan")
+    return {"power_error": power_error, "halo_mass_error": halo_error, "a": spectrum["a"],
+            "a_reference": spectrum_ref["a"], "halos": len(masses[0]),
+            "halos_reference": len(masses[1])}
+
+
+__all__ = ["DESCRIPTION", "NAME", "PHYSICS", "add_arguments", "compare", "gas_temperature",
            "gaussian_field", "lpt_fields", "make_ic", "make_ic_from_args", "read_glass",
            "realisation", "recommended_parameters", "second_order_growth", "wave_numbers"]
