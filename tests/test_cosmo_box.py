@@ -121,6 +121,10 @@ def test_pynbody_opens_a_box_snapshot_as_cosmological(gas_box):
     assert float(s.properties["boxsize"].in_units("Mpc a h**-1")) == pytest.approx(20.0,
                                                                                    rel=1e-9)
     assert len(s.gas) == len(s.dm) == 512
+    c = snapshot_power(snapshot)["parameters"]["Cosmology"]
+    rho_crit = 2.77536627e11 * c["h"] ** 2  # Msun / Mpc^3
+    expected = (c["Omega_cdm"] + c["Omega_b"]) * rho_crit * (20.0 / c["h"]) ** 3
+    assert float(s["mass"].sum().in_units("Msol")) == pytest.approx(expected, rel=1e-4)
 
 
 def test_power_of_a_sine_wave_is_exact():

@@ -172,7 +172,9 @@ SWEEPS = {
                       "Gravity:opening": ("geometric",),
                       "Gravity:mesh_side_length": (Scaled(0.5), Scaled(2.0)),
                       "TimeIntegration:dt_max": (Scaled(0.5), Scaled(2.0))},
-                     (16,), ("power_error", "halo_mass_error"), repeats=0,
+                     # the repeats matter here: a box's halos and small-scale power respond
+                     # chaotically to any change, so their scatter is the noise floor
+                     (16,), ("power_error", "halo_mass_error"), repeats=2,
                      ic_options={"gas": True, "box_size": 25.0},
                      reference=("Gravity:alpha:0.0005", "Gravity:mesh_side_length:64",
                                 "Gravity:r_cut_max:6.0", "TimeIntegration:dt_max:0.0025")),

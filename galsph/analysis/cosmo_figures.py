@@ -2,8 +2,8 @@
 mass function against Tinker et al. (2008) and Press & Schechter (1974).
 
 - :func:`plot_power`: dark matter and gas P(k) (:mod:`galsph.analysis.power`) of the snapshots
-  of a run (at most :data:`MAX_CURVES`, evenly spaced), coloured by redshift, with the linear P(k) D(a)^2 of the run's cosmology
-  (:class:`galsph.references.linear_power.LinearPower`, D from
+  of a run (at most :data:`MAX_CURVES`, evenly spaced), coloured by redshift, with the linear
+  P(k) D(a)^2 of the run's cosmology (:class:`galsph.references.linear_power.LinearPower`, D from
   :class:`galsph.cosmology.Cosmology`) as dashed lines and each snapshot's shot noise as a
   dotted line (it is not subtracted).
 - :func:`plot_mass_function`: the cumulative number of halos above M_200c

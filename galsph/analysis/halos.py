@@ -174,7 +174,8 @@ def find_halos(path, b: float = LINKING_LENGTH, min_members: int = MIN_MEMBERS) 
     return {**catalogue, "gas_fraction": catalogue["mass_gas"] / catalogue["mass"],
             "center_of_mass": center_of_mass, "velocity": velocity, "center": center,
             "m200c": m200, "r200c": r200, "a": a, "redshift": snap.redshift, "box_size": box,
-            "linking_length": linking, "b": float(b), "min_members": int(min_members), "particle_mass_dm": float(np.mean(m_dm)),
+            "linking_length": linking, "b": float(b), "min_members": int(min_members),
+            "particle_mass_dm": float(np.mean(m_dm)),
             "parameters": snap.parameters}
 
 

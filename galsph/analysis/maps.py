@@ -315,8 +315,9 @@ def _in_slab(positions, axis, centre, thickness, box):
 def cosmological_temperature(internal_energy, gamma, units, hydrogen_fraction=0.76):
     """T of primordial gas with SWIFT's rule: ionised (mu = 4 / (8 - 5 (1 - X))) where that
     gives T above 1e4 K, neutral (mu = 4 / (1 + 3 X)) below, X = 0.76."""
-    ionised = temperature(internal_energy, gamma, units, 4.0 / (8.0 - 5.0 * (1.0 - hydrogen_fraction)))
-    neutral = temperature(internal_energy, gamma, units, 4.0 / (1.0 + 3.0 * hydrogen_fraction))
+    x = hydrogen_fraction
+    ionised = temperature(internal_energy, gamma, units, 4.0 / (8.0 - 5.0 * (1.0 - x)))
+    neutral = temperature(internal_energy, gamma, units, 4.0 / (1.0 + 3.0 * x))
     return np.where(ionised > 1e4, ionised, neutral)
 
 

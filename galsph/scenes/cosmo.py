@@ -8,12 +8,12 @@ matter (and, with ``--gas``, gas) in a periodic comoving box, with the recommend
 Cosmology
 ---------
 ``--cosmology`` names one of astropy's realisations (``Planck18`` default, ``Planck15``,
-``Planck13``, ``WMAP9`` ... ``WMAP1``; or ``EdS``, :data:`REALISATIONS`); the run gets h, Omega_b and Omega_cdm = Om0 - Ob0 of it,
-flat (Omega_lambda = 1 - Omega_m) and without radiation or neutrinos (``Omega_r`` = 0, SWIFT's
-default; at z = 49 radiation would change H by ~1.5 %, which every N-body IC generator of this
-kind also leaves out). sigma_8, n_s and T_CMB come from the realisation's ``meta`` unless given
-(``--sigma8``, ``--n-s``). The background D(a), f(a) are galsph's
-(:class:`galsph.cosmology.Cosmology`), the run's own: one source for IC and run.
+``Planck13``, ``WMAP9`` ... ``WMAP1``; or ``EdS``, :data:`REALISATIONS`); the run gets h,
+Omega_b and Omega_cdm = Om0 - Ob0 of it, flat (Omega_lambda = 1 - Omega_m) and without
+radiation or neutrinos (``Omega_r`` = 0, SWIFT's default; at z = 49 radiation would change H
+by ~1.5 %; IC and run both leave it out, so they agree). sigma_8, n_s and T_CMB come from the
+realisation's ``meta`` unless given (``--sigma8``, ``--n-s``). The background D(a), f(a) are
+galsph's (:class:`galsph.cosmology.Cosmology`), the run's own: one source for IC and run.
 
 Linear power
 ------------
@@ -60,10 +60,11 @@ T_CMB 151 ((1 + z) / 151)^2 (45 K at z = 49), unless ``--temperature``; neutral 
 File and run
 ------------
 GADGET convention (:mod:`galsph.scenes.boxes`) in GADGET's default units (kpc, 1e10 Msun,
-km/s; :data:`UNITS`): lengths in kpc/h, masses in 1e10 Msun/h, velocities sqrt(a) dx/dt, header cosmology, cleanup flags in ``/Parameters``. The recommended
-run: to a_end = 1; ``Gravity: mesh_side_length 2 n``, relative opening, softening 1/30 of the
-mean spacing comoving with a largest physical value of that times 1 / (1 + 2.8) (EAGLE's ratio
-of its comoving and largest physical softenings: physical below z = 2.8);
+km/s; :data:`UNITS`): lengths in kpc/h, masses in 1e10 Msun/h, velocities sqrt(a) dx/dt,
+header cosmology, cleanup flags in ``/Parameters``. The recommended run: to a_end = 1;
+``Gravity: mesh_side_length 2 n``, relative opening, softening 1/30 of the mean spacing
+comoving with a largest physical value of that times 1 / (1 + 2.8) (EAGLE's ratio of its
+comoving and largest physical softenings: physical below z = 2.8);
 ``TimeIntegration: dt_max`` 0.01 of ln a (SWIFT's cosmological examples); snapshots from a_begin
 to a_end in equal ratios of a near :data:`SNAPSHOT_RATIO`; statistics every 1 %; the
 ``LinearPower`` section (sigma8, n_s, transfer, T_CMB) for the analysis. The largest
