@@ -68,7 +68,15 @@ def run_box(ic, outdir, limit):
     if process.returncode != 0:
         raise RuntimeError(f"galsph run {ic} failed:\n{output[-3000:]}")
     steps = np.loadtxt(Path(outdir) / "timesteps.txt", comments="#", ndmin=2)
+    # a finished run's last snapshot is at a_end; a stopped one got as far as its last
+    # statistics row (the rows fall every 1 % in a, not on a_end)
     a_reached = float(np.loadtxt(Path(outdir) / "statistics.txt", comments="#", ndmin=2)[-1, 2])
+    snapshots = sorted(Path(outdir).glob("snapshot_*.hdf5"))
+    if snapshots:
+        import h5py
+
+        with h5py.File(snapshots[-1], "r") as handle:
+            a_reached = max(a_reached, float(handle["Header"].attrs["Time"]))
     energy_line = [line for line in output.splitlines() if line.startswith("done:")]
     return {"wall_s": wall, "steps": len(steps), "updates": int(steps[:, 5:7].sum()),
             "a": a_reached, "timers": read_timers(Path(outdir) / "timers.txt")

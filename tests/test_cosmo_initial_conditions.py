@@ -206,3 +206,37 @@ def test_displacements_at_off_mesh_points_match_the_fourier_sum():
     error = np.sqrt(np.mean(np.sum((interpolated - exact) ** 2, 1)) / np.mean(np.sum(exact ** 2,
                                                                                      1)))
     assert error < 4e-3, error
+
+
+def test_a_camb_table_sets_the_spectrum_and_its_amplitude(tmp_path):
+    """--power FILE: a table of twice the default P(k) gives sqrt(2) times its displacements
+    (same seed: the same modes; measured to 1.3e-7, the table's log-log interpolation); with
+    --sigma8 the table is rescaled to it, so the default's displacements come back (measured to
+    1.0e-5, colossus's sigma_8 integrals); a missing file is an error naming it."""
+    from galsph.references.linear_power import LinearPower
+
+    default = cosmo.make_ic(n_side=16, box_size=BOX, lpt=1, seed=8)
+    model = cosmo.realisation("Planck18")
+    theory = LinearPower(model["h"], model["Omega_cdm"], model["Omega_b"], model["Omega_lambda"],
+                         sigma8=model["sigma8"], n_s=model["n_s"])
+    k = np.logspace(-4, 2, 400)
+    table = tmp_path / "matterpower.dat"
+    np.savetxt(table, np.column_stack((k, 2.0 * theory.power(k))), header="k P (CAMB)")
+    q = cosmo.lattice(16, default.box_size)[0]
+
+    def rms(made):
+        x = made.particles.Coordinates[np.argsort(made.particles.ParticleIDs)]
+        return np.sqrt(np.mean(np.sum(minimum_image(x - q, made.box_size) ** 2, 1)))
+
+    doubled = cosmo.make_ic(n_side=16, box_size=BOX, lpt=1, seed=8, power=str(table))
+    assert rms(doubled) / rms(default) == pytest.approx(np.sqrt(2.0), rel=4e-7)
+    rescaled = cosmo.make_ic(n_side=16, box_size=BOX, lpt=1, seed=8, power=str(table),
+                             sigma8=model["sigma8"])
+    assert rms(rescaled) / rms(default) == pytest.approx(1.0, rel=3e-5)
+    with pytest.raises(ValueError, match="nothing.dat"):
+        cosmo.make_ic(n_side=8, power=str(tmp_path / "nothing.dat"))
+
+
+def test_large_displacements_warn():
+    with pytest.warns(UserWarning, match="largest displacement"):
+        cosmo.make_ic(n_side=16, box_size=20.0, z_start=4.0)
