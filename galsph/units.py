@@ -25,6 +25,7 @@ import numpy as np
 
 KPC_IN_CM = float(u.kpc.to(u.cm))
 MSUN_IN_G = float(u.Msun.to(u.g))
+MPC_IN_CM = float(u.Mpc.to(u.cm))
 KM_S_IN_CM_S = float((u.km / u.s).to(u.cm / u.s))
 GYR_IN_S = float(u.Gyr.to(u.s))
 GRAVITATIONAL_CONSTANT_CGS = float(const.G.cgs.value)

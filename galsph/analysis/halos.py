@@ -29,17 +29,16 @@ so that the mass function compares with colossus's (:mod:`galsph.references.line
 
 from __future__ import annotations
 
-import astropy.units as u
 import numpy as np
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
+from galsph.units import MPC_IN_CM, MSUN_IN_G
+
 LINKING_LENGTH = 0.2
 MIN_MEMBERS = 20
 OVERDENSITY = 200.0
-MPC_CM = float(u.Mpc.to(u.cm))
-MSUN_G = float(u.Msun.to(u.g))
 
 
 def friends_of_friends(positions, box_size: float, linking_length: float) -> np.ndarray:
@@ -74,8 +73,8 @@ def find_halos(path, b: float = LINKING_LENGTH, min_members: int = MIN_MEMBERS) 
 
     snap = read_comoving_snapshot(path)
     units, h, a = snap.units, snap.h, snap.a
-    mpc_h = MPC_CM / units.length_cgs / h
-    msun_h = MSUN_G / units.mass_cgs / h
+    mpc_h = MPC_IN_CM / units.length_cgs / h
+    msun_h = MSUN_IN_G / units.mass_cgs / h
     box = snap.box_size / mpc_h
     dm = snap.dark_matter
     if dm is None:

@@ -66,7 +66,7 @@ from matplotlib.figure import Figure
 from galsph.analysis.profiles import DEFAULT_GAMMA, read_gas
 from galsph.analysis.render import AXES, AXIS_NAMES, project
 from galsph.units import (GRAVITATIONAL_CONSTANT_CGS, GYR_IN_S, KM_S_IN_CM_S, KPC_IN_CM,
-                          MEAN_MOLECULAR_WEIGHT, MSUN_IN_G, gas_temperature)
+                          MEAN_MOLECULAR_WEIGHT, MPC_IN_CM, MSUN_IN_G, gas_temperature)
 
 # pyplot is never used here (figures are Figure objects on the Agg canvas, which needs no
 # display); the default backend is still set to Agg for headless runs, but only when no one has
@@ -79,7 +79,6 @@ DM_NEIGHBOURS = 48
 """Neighbours inside the adaptive kernel of a dark-matter particle (``dm_density`` maps): its
 support radius is the distance to its 48th nearest dark-matter neighbour, the gas's kernel
 mass."""
-MPC_IN_CM = 1e3 * KPC_IN_CM
 MASS_FRACTION_IN_VIEW = 0.99
 """Default field of view: the square about the centre holding this fraction of the gas mass."""
 LOG_RANGE = 1e6

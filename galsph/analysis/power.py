@@ -24,14 +24,13 @@ Units: k in h/Mpc and P in (Mpc/h)^3 (comoving), as the linear theory of
 
 from __future__ import annotations
 
-import astropy.units as u
 import numpy as np
 import scipy.fft
 
 from galsph.gravity.mesh import cic_density
+from galsph.units import MPC_IN_CM
 
 MESH_PER_PARTICLE = 2
-MPC_CM = float(u.Mpc.to(u.cm))
 
 
 def _transform(positions, masses, box_size, n_mesh):
@@ -91,7 +90,7 @@ def snapshot_power(path, n_mesh: int | None = None) -> dict:
     from galsph.io.comoving_snapshot import read_comoving_snapshot
 
     snap = read_comoving_snapshot(path)
-    mpc_h = MPC_CM / snap.units.length_cgs / snap.h  # internal length of 1 Mpc/h
+    mpc_h = MPC_IN_CM / snap.units.length_cgs / snap.h  # internal length of 1 Mpc/h
     box = snap.box_size / mpc_h
     species = {"dark_matter": snap.dark_matter, "gas": snap.gas}
     counts = [len(fields["Coordinates"]) for fields in species.values() if fields is not None]

@@ -140,7 +140,7 @@ def _particle_datasets(particles: Particles, part_type: int):
 
 
 def _write_contents(handle, particles, time, units, parameters, physics, box_size, redshift,
-                    cosmology, flag_entropy, extra_header):
+                    cosmology, flag_entropy, extra_header, compression=None):
     counts = [particles.n_gas, particles.n_dm, 0, 0, 0, 0]
     this_file, total, high_word = _number_array(counts)
     header = handle.create_group("Header")
@@ -192,7 +192,8 @@ def _write_contents(handle, particles, time, units, parameters, physics, box_siz
             continue
         group = handle.create_group(f"PartType{part_type}")
         for name, values in _particle_datasets(particles, part_type):
-            group.create_dataset(name, data=values)
+            group.create_dataset(name, data=values, compression=compression,
+                                 shuffle=compression is not None)
 
 
 def public_file_mode() -> int:
@@ -205,7 +206,8 @@ def public_file_mode() -> int:
 def write_snapshot(path, particles: Particles, *, time: float, units: UnitSystem,
                    parameters: dict | None, physics: dict | None, box_size=None,
                    redshift: float | None = None, cosmology: dict | None = None,
-                   flag_entropy: int = 0, extra_header: dict | None = None) -> None:
+                   flag_entropy: int = 0, extra_header: dict | None = None,
+                   compression: str | None = None) -> None:
     """Write a snapshot or IC file atomically (GADGET-flavour HDF5, DESIGN §3.2).
 
     Parameters
@@ -234,6 +236,9 @@ def write_snapshot(path, particles: Particles, *, time: float, units: UnitSystem
     extra_header : dict or None
         Additional ``/Header`` attributes (strings become fixed-length bytes); may not replace
         the standard ones or set ``Code``.
+    compression : str or None
+        h5py filter of the particle datasets (``"gzip"`` for IC files; None, the default, for
+        run outputs, whose write time it would raise).
     """
     path = os.fspath(path)
     _check_particles(particles)
@@ -248,7 +253,7 @@ def write_snapshot(path, particles: Particles, *, time: float, units: UnitSystem
     try:
         with h5py.File(temporary, "w") as handle:
             _write_contents(handle, particles, time, units, parameters, physics, box_size,
-                            redshift, cosmology, flag_entropy, extra_header)
+                            redshift, cosmology, flag_entropy, extra_header, compression)
         with open(temporary, "rb+") as stream:
             os.fsync(stream.fileno())
         os.chmod(temporary, public_file_mode())  # mkstemp makes it private (0600)

@@ -179,14 +179,16 @@ def scene_by_name(name: str):
 def write_scene_ic(scene, made, path) -> None:
     """Write a scene's IC (``made = scene.make_ic(...)``) with its recommended run parameters
     and physics in ``/Parameters``, as ``galsph ic`` does, so ``galsph run path`` needs nothing
-    else."""
+    else. The datasets are gzip-compressed (an IC's output fields are still zeros, and its
+    masses, softenings and IDs nearly constant), which every HDF5 reader undoes."""
     from galsph.io.snapshot import write_snapshot
 
     write_snapshot(path, made.particles, time=made.time, units=made.units,
                    parameters=made.parameters,
                    physics=scene.PHYSICS if made.physics is None else made.physics,
                    box_size=made.box_size, redshift=made.redshift,
-                   cosmology=made.header_cosmology, extra_header=made.extra_header)
+                   cosmology=made.header_cosmology, extra_header=made.extra_header,
+                   compression="gzip")
 
 
 __all__ = ["SCENES", "SceneIC", "isotropic_directions", "options_from_args", "scene_by_name",

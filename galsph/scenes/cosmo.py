@@ -75,7 +75,6 @@ from __future__ import annotations
 
 import warnings
 
-import astropy.units as u
 import h5py
 import numpy as np
 import scipy.fft
@@ -85,12 +84,12 @@ from galsph.particles import DARK_MATTER, GAS
 from galsph.scenes import SceneIC, options_from_args
 from galsph.scenes.boxes import (GAMMA, box_ic, box_parameter_layer, lattice,
                                  mean_comoving_density)
-from galsph.units import UnitSystem, mean_molecular_weight, specific_energy_of_temperature
+from galsph.units import (MPC_IN_CM, UnitSystem, mean_molecular_weight,
+                          specific_energy_of_temperature)
 
 UNITS = UnitSystem()
 """kpc, 1e10 Msun, km/s: GADGET's default, which yt and pynbody assume for a cosmological
 GADGET snapshot (kpc/h and 1e10 Msun/h in the file), so both open the box with no arguments."""
-MPC_CM = float(u.Mpc.to(u.cm))
 
 NAME = "cosmo"
 DESCRIPTION = ("cosmological box: 2LPT (or Zel'dovich) Gaussian ICs of dark matter (and gas) "
@@ -336,7 +335,7 @@ def make_ic(*, n_side: int = DEFAULT_N_SIDE, box_size: float = DEFAULT_BOX,
     d2_ratio, f2 = second_order_growth(background, a_begin)
     d2 = d2_ratio * d1 ** 2
     hubble = float(background.hubble(a_begin))  # internal units (1 / time unit)
-    h_mpc = MPC_CM / UNITS.length_cgs / h  # internal length of 1 Mpc/h
+    h_mpc = MPC_IN_CM / UNITS.length_cgs / h  # internal length of 1 Mpc/h
     spacing_h = box_h / n_side
     species = [(DARK_MATTER, 0.5)] + ([(GAS, 0.0)] if gas else [])
     glass_points = None if glass is None else read_glass(glass, n_side, box_h)
