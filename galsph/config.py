@@ -168,11 +168,21 @@ PARAMETERS = {
     },
     "SPH": {
         "kernel": ("cubic_spline", "-", "SPH kernel name (see galsph.sph.kernels.KERNELS)"),
-        "conduction": ("off", "-", "artificial conduction of u: off or price2008 (Price 2008: "
-                                   "signal speed sqrt(|P_i - P_j| / rho_ij), coefficient "
-                                   "diffusion_alpha)"),
-        "diffusion_alpha": (1.0, "-", "coefficient alpha_u of the artificial conduction "
-                                      "(SWIFT's name; Price 2008 used 1)"),
+        "conduction": ("off", "-", "artificial conduction of u: off, price2008 (Price 2008: "
+                                   "signal speed sqrt(|P_i - P_j| / rho_ij), fixed "
+                                   "coefficient diffusion_alpha) or sphenix (Borrow et al. "
+                                   "2022: per-particle alpha_D raised by the Laplacian of u, "
+                                   "switched off in shocks; needs viscosity_switch "
+                                   "cullen_dehnen)"),
+        "diffusion_alpha": (None, "-", "price2008: the conduction coefficient (default 1, "
+                                       "Price 2008's); sphenix: every particle's starting "
+                                       "alpha_D (default 0, SWIFT's). SWIFT's name"),
+        "diffusion_beta": (1.0, "-", "sphenix: rate beta_D at which the Laplacian of u raises "
+                                     "alpha_D (SWIFT's name and default)"),
+        "diffusion_alpha_max": (1.0, "-", "sphenix: largest alpha_D (SWIFT's name and "
+                                          "default)"),
+        "diffusion_alpha_min": (0.0, "-", "sphenix: smallest alpha_D (SWIFT's name and "
+                                          "default)"),
         "scheme": (None, "-", "density_entropy (Springel & Hernquist 2002) or pressure_entropy "
                               "(Hopkins 2013); default: the scheme Physics:hydro names, else "
                               "density_entropy. When set it wins over Physics:hydro, which "
@@ -258,11 +268,12 @@ def _coerce(section, key, value, source):
     if value is None:
         return None
     try:
-        if section in TEXT_SECTIONS:
-            # YAML 1.1 reads a bare off/on as a boolean: Physics:gravity:off means "off"
-            return {False: "off", True: "on"}.get(value, str(value)) \
-                if isinstance(value, bool) else str(value)
-        if isinstance(default, str) or (section, key) in TEXT_KEYS:
+        text = section in TEXT_SECTIONS or isinstance(default, str) or (section, key) in TEXT_KEYS
+        if text and isinstance(value, bool):
+            # YAML 1.1 reads a bare off/on as a boolean: Physics:gravity:off and
+            # SPH:conduction:off mean "off"
+            return "on" if value else "off"
+        if text:
             return str(value)
         if isinstance(default, bool) or isinstance(default, int):
             return int(value)

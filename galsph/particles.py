@@ -23,7 +23,9 @@ when an output is written), and the per-step SPH state HydroAcceleration (n_gas,
 artificial-viscosity alpha), DensityTime (when its density pass last ran, for d(div v)/dt),
 and for pressure-entropy SPH WeightedDensity (rho_bar = sum_j m_j A_j^(1/gamma) W_ij /
 A_i^(1/gamma), written to its snapshots) and WeightedGradH (its correction g,
-:mod:`galsph.sph.forces`).
+:mod:`galsph.sph.forces`), and for SPHENIX's conduction DiffusionAlpha (alpha_D, written to
+its snapshots), EnergyLaplacian (lap u) and NeighbourViscosityMax (the largest neighbour
+viscosity alpha) of the particle's last force pass (:mod:`galsph.sph.conduction`).
 """
 
 from __future__ import annotations
@@ -67,6 +69,9 @@ GAS_STATE_FIELDS = {
     "DensityTime": (None, np.float64),
     "WeightedDensity": (None, np.float64),
     "WeightedGradH": (None, np.float64),
+    "DiffusionAlpha": (None, np.float64),
+    "EnergyLaplacian": (None, np.float64),
+    "NeighbourViscosityMax": (None, np.float64),
 }
 GAS_FIELDS = {**GAS_FIELDS, **GAS_STATE_FIELDS}
 

@@ -7,6 +7,7 @@ import time
 
 import h5py
 import numpy as np
+import pytest
 
 from galsph.io.restart import restart_path
 
@@ -106,13 +107,19 @@ def test_raised_time_end_extends_a_finished_run_bit_identically(tmp_path):
         assert particle_data(whole / name) == particle_data(split / name), name
 
 
-def test_pressure_entropy_with_conduction_resumes_bit_identically(tmp_path):
+@pytest.mark.parametrize("conduction, written", [
+    (["-P", "SPH:conduction:price2008"], ("WeightedDensity", "Pressure")),
+    (["-P", "SPH:conduction:sphenix", "-P", "SPH:viscosity_switch:cullen_dehnen"],
+     ("WeightedDensity", "Pressure", "DiffusionAlpha"))], ids=["price2008", "sphenix"])
+def test_pressure_entropy_with_conduction_resumes_bit_identically(tmp_path, conduction,
+                                                                   written):
     """The same with pressure-entropy SPH and conduction: rho_bar and g, state that the
-    weighted passes need from inactive neighbours, come back from the restart file."""
+    weighted passes need from inactive neighbours, come back from the restart file, and so
+    do SPHENIX's alpha_D and the Laplacian and neighbour alpha_V its next update uses."""
     ic = tmp_path / "square.hdf5"
     subprocess.run(galsph("ic", "square", "-n", "8", "-o", str(ic)), check=True)
     settings = ["-P", "Snapshots:delta_time:0.05", "-P", "Restarts:enable:1",
-                "-P", "SPH:scheme:pressure_entropy", "-P", "SPH:conduction:price2008"]
+                "-P", "SPH:scheme:pressure_entropy", *conduction]
     whole, split = tmp_path / "whole", tmp_path / "split"
     subprocess.run(galsph("run", str(ic), "-o", str(whole), *settings,
                           "-P", "TimeIntegration:time_end:0.1"), check=True, capture_output=True)
@@ -127,5 +134,5 @@ def test_pressure_entropy_with_conduction_resumes_bit_identically(tmp_path):
         assert particle_data(whole / name) == particle_data(split / name), name
     with h5py.File(whole / "snapshot_0002.hdf5", "r") as a, \
             h5py.File(split / "snapshot_0002.hdf5", "r") as b:
-        for name in ("WeightedDensity", "Pressure"):
+        for name in written:
             assert a["PartType0"][name][...].tobytes() == b["PartType0"][name][...].tobytes()

@@ -96,7 +96,7 @@ FIELD_DIMENSIONS = {
     "Acceleration": (1, 0, -2),
 }
 #: Fields without units (left alone).
-DIMENSIONLESS_FIELDS = ("ParticleIDs",)
+DIMENSIONLESS_FIELDS = ("ParticleIDs", "DiffusionAlpha")
 
 
 def h_factor_exponent(name: str, gamma: float = 5.0 / 3.0) -> float:

@@ -59,8 +59,9 @@ GAS_DATASETS = ("Coordinates", "Velocities", "Masses", "ParticleIDs", "InternalE
                 "Density", "SmoothingLength", "Pressure", "Potential", "Acceleration",
                 "Softening")
 #: Gas datasets written only when the run's scheme fills them (the hydro stage names them in
-#: ``particles.extra_gas_datasets``): pressure-entropy SPH's weighted density.
-OPTIONAL_GAS_DATASETS = ("WeightedDensity",)
+#: ``particles.extra_gas_datasets``): pressure-entropy SPH's weighted density, SPHENIX
+#: conduction's alpha_D.
+OPTIONAL_GAS_DATASETS = ("WeightedDensity", "DiffusionAlpha")
 DM_DATASETS = ("Coordinates", "Velocities", "Masses", "ParticleIDs", "Potential", "Acceleration",
                "Softening")
 COSMOLOGY_KEYS = ("Omega0", "OmegaLambda", "HubbleParam")

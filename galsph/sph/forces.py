@@ -77,8 +77,26 @@ antisymmetric, so sum_i m_i du_i/dt = 0 exactly (all active), and zero in pressu
 equilibrium: it acts where a pressure difference remains, not on a contact at rest. It enters
 dA_i/dt through (gamma - 1) / rho_i^(gamma - 1) (u's density: rho_bar in pressure-entropy SPH).
 
+SPHENIX's conduction (Borrow et al. 2022; ``diffusion_alphas`` given)
+---------------------------------------------------------------------
+The same diffusion with a per-particle coefficient alpha_D (evolved by the caller,
+:mod:`galsph.sph.conduction`) and SWIFT's SPHENIX pair form::
+
+    du_i/dt = sum_j m_j v_D (u_i - u_j) (f_i dW_ij(h_i)/dr / rho_i + f_j dW_ij(h_j)/dr / rho_j),
+    v_D = (alpha_ij / 2) (v_u + |w_ij|),   alpha_ij = (P_i alpha_D,i + P_j alpha_D,j) / (P_i + P_j),
+
+with v_u as above and w_ij the approach speed of the viscosity (so gas falling together under
+gravity also mixes, where no pressure difference is left). Antisymmetric as well. The same
+pass gives the switch's inputs: the Laplacian of u (Brookshaw 1985's estimate, as SWIFT
+computes it in its gradient loop)::
+
+    lap u_i = 2 sum_j m_j (u_i - u_j) / rho_j dW_ij(h_i)/dr / r_ij,
+
+and the largest viscosity alpha over the neighbours (its shock limiter).
+
 References
 ----------
+Borrow et al. (2022), MNRAS 511, 2367 (SPHENIX); Brookshaw (1985), Proc. ASA 6, 207;
 Price (2008), J. Comp. Phys. 227, 10040 (artificial conduction);
 Springel & Hernquist (2002), MNRAS 333, 649; Springel (2005), MNRAS 364, 1105, §3, eqs. 7-14;
 Hopkins (2013), MNRAS 428, 2840, eqs. 19-22;
@@ -103,9 +121,11 @@ from galsph.sph.neighbours import (SPH_GROUP_SIZE, compact, gather_group, gather
                                    validate_common)
 
 #: Rows of the per-group candidate record (structure of arrays); entropy weight a and
-#: correction g only in pressure-entropy SPH, u and P only with artificial conduction.
-_X, _Y, _Z, _VX, _VY, _VZ, _M, _H, _PTERM, _RHO, _C, _BALSARA, _A, _G, _U, _P = range(16)
-_ROWS = 16
+#: correction g only in pressure-entropy SPH, u and P only with artificial conduction, the
+#: diffusion alpha, viscosity alpha and grad-h factor only with SPHENIX's conduction.
+(_X, _Y, _Z, _VX, _VY, _VZ, _M, _H, _PTERM, _RHO, _C, _BALSARA, _A, _G, _U, _P, _AD, _AV,
+ _F) = range(19)
+_ROWS = 19
 _DENSITY_ENTROPY_ROWS = 12
 
 
@@ -122,12 +142,18 @@ class HydroResult(NamedTuple):
         max_j v_sig,ij over the neighbours (0 if none).
     pair_count : int
         Number of (i, j) interactions summed.
+    energy_laplacian : (M,) float64 or None
+        SPHENIX conduction only: the SPH estimate of the Laplacian of u (module docstring).
+    neighbour_viscosity_max : (M,) float64 or None
+        SPHENIX conduction only: the largest viscosity alpha over the neighbours.
     """
 
     acceleration: np.ndarray
     entropy_rate: np.ndarray
     max_signal_velocity: np.ndarray
     pair_count: int
+    energy_laplacian: np.ndarray = None
+    neighbour_viscosity_max: np.ndarray = None
 
 
 def balsara_factor(div_v, curl_v, sound_speed, smoothing_length):
@@ -164,8 +190,8 @@ def viscosity_pi(alpha, v_sig, w_ij, rho_i, rho_j, balsara_i, balsara_j):
 
 
 #: Rows of the per-pair work record of :func:`_pair_terms`.
-_W_DX, _W_DY, _W_DZ, _W_RADIAL, _W_HEAT, _W_DWBAR, _W_VSIG, _W_COND = range(8)
-_WORK_ROWS = 8
+_W_DX, _W_DY, _W_DZ, _W_RADIAL, _W_HEAT, _W_DWBAR, _W_VSIG, _W_COND, _W_LAP = range(9)
+_WORK_ROWS = 9
 
 
 @njit(cache=True, fastmath=FASTMATH, error_model="numpy")
@@ -186,7 +212,7 @@ def _neighbour_flags(xi, yi, zi, h_i, cand, n_c, box_size, half, keep):
 @njit(cache=True, fastmath=FASTMATH, error_model="numpy")
 def _pair_terms(row, alpha, xi, yi, zi, vxi, vyi, vzi, h_i, pterm_i, rho_i, c_i, balsara_i,
                 pairs, n, box_size, half, hubble_a2, mu_factor, work, weights, a_i, g_i,
-                conduction, alpha_c, u_i, p_i):
+                conduction, alpha_c, u_i, p_i, sphenix, alpha_d_i, f_i):
     """Per neighbour pair (Springel 2005, eqs. 7-14; module docstring): the separation, the
     radial factor of the acceleration, the viscous heating factor m_j Pi_ij w_ij, the mean
     kernel gradient and the signal velocity, into ``work`` (one independent pass over the
@@ -195,7 +221,9 @@ def _pair_terms(row, alpha, xi, yi, zi, vxi, vyi, vzi, h_i, pterm_i, rho_i, c_i,
     entropy SPH (``pterm`` = f P / rho^2); an array: pressure-entropy SPH (``pterm`` = K, rows
     ``_A``, ``_G`` and ``a_i``, ``g_i``; module docstring), decided when numba compiles; so is
     ``conduction`` (None: off; an array: Price 2008's conduction with coefficient ``alpha_c``,
-    rows ``_U``, ``_P`` and the target's ``u_i``, ``p_i``)."""
+    rows ``_U``, ``_P`` and the target's ``u_i``, ``p_i``) and ``sphenix`` (None: the fixed
+    coefficient; an array: SPHENIX's form with the pair's alpha_D from rows ``_AD``, ``_F``
+    and the target's ``alpha_d_i``, ``f_i``, and the Laplacian of u into ``_W_LAP``)."""
     # the box as scalars: array loads in the loop would each need a run-time alias check
     # against the stores, and LLVM gives up vectorising beyond a few
     lx, ly, lz = box_size[0], box_size[1], box_size[2]
@@ -231,19 +259,32 @@ def _pair_terms(row, alpha, xi, yi, zi, vxi, vyi, vzi, h_i, pterm_i, rho_i, c_i,
         work[_W_DWBAR, c] = dw_bar
         work[_W_VSIG, c] = v_sig
         if conduction is not None:
-            # Price (2008): du_i/dt = sum_j m_j alpha_c v_u (u_i - u_j) / rhobar_ij dWbar/dr,
-            # v_u = sqrt(|P_i - P_j| / rhobar_ij)
             inv_rho_ij = 2.0 / (rho_i + pairs[_RHO, c])
             v_u = np.sqrt(abs(p_i - pairs[_P, c]) * inv_rho_ij)
-            work[_W_COND, c] = m_j * alpha_c * v_u * (u_i - pairs[_U, c]) * inv_rho_ij * dw_bar
+            du = u_i - pairs[_U, c]
+            if sphenix is None:
+                # Price (2008): du_i/dt = sum_j m_j alpha_c v_u (u_i - u_j) / rhobar_ij
+                # dWbar/dr, v_u = sqrt(|P_i - P_j| / rhobar_ij)
+                work[_W_COND, c] = m_j * alpha_c * v_u * du * inv_rho_ij * dw_bar
+            else:
+                # SPHENIX (module docstring): the pressure-weighted alpha_D of the pair, the
+                # signal speed with the approach speed, the grad-h-weighted kernel gradients
+                p_j = pairs[_P, c]
+                alpha_ij = (p_i * alpha_d_i + p_j * pairs[_AD, c]) / (p_i + p_j)
+                v_d = 0.5 * alpha_ij * (v_u + abs(w_ij))
+                work[_W_COND, c] = m_j * v_d * du * (f_i * dw_i / rho_i
+                                                     + pairs[_F, c] * dw_j / pairs[_RHO, c])
+                work[_W_LAP, c] = 2.0 * m_j * du / pairs[_RHO, c] * dw_i * inv_r
 
 
 @njit(cache=True, fastmath=FASTMATH, error_model="numpy")
 def _target_sums(row, alpha, xi, yi, zi, vxi, vyi, vzi, h_i, pterm_i, rho_i, c_i, balsara_i,
                  cand, n_c, box_size, half, hubble_a2, mu_factor, keep, neighbours, pairs,
-                 work, weights, a_i, g_i, conduction, alpha_c, u_i, p_i):
-    """Acceleration, viscous entropy sum, max signal velocity, pair count and conductive
-    du/dt (0 without conduction) of one target.
+                 work, weights, a_i, g_i, conduction, alpha_c, u_i, p_i, sphenix, alpha_d_i,
+                 f_i):
+    """Acceleration, viscous entropy sum, max signal velocity, pair count, conductive du/dt
+    (0 without conduction), and with SPHENIX's conduction the Laplacian of u and the largest
+    viscosity alpha over the neighbours (0 otherwise) of one target.
 
     Passes over the group's candidates: flags (:func:`_neighbour_flags`), the neighbour
     list (:func:`compact`), the neighbours' candidate rows copied in list order, the pair terms
@@ -262,9 +303,13 @@ def _target_sums(row, alpha, xi, yi, zi, vxi, vyi, vzi, h_i, pterm_i, rho_i, c_i
         for q in (_U, _P):
             for e in range(n):
                 pairs[q, e] = cand[q, neighbours[e]]
+    if sphenix is not None:
+        for q in (_AD, _AV, _F):
+            for e in range(n):
+                pairs[q, e] = cand[q, neighbours[e]]
     _pair_terms(row, alpha, xi, yi, zi, vxi, vyi, vzi, h_i, pterm_i, rho_i, c_i, balsara_i,
                 pairs, n, box_size, half, hubble_a2, mu_factor, work, weights, a_i, g_i,
-                conduction, alpha_c, u_i, p_i)
+                conduction, alpha_c, u_i, p_i, sphenix, alpha_d_i, f_i)
     ax = 0.0
     ay = 0.0
     az = 0.0
@@ -281,7 +326,13 @@ def _target_sums(row, alpha, xi, yi, zi, vxi, vyi, vzi, h_i, pterm_i, rho_i, c_i
     if conduction is not None:
         for e in range(n):
             conductive += work[_W_COND, e]
-    return ax, ay, az, heating, v_sig_max, n, conductive
+    laplacian = 0.0
+    alpha_v_max = 0.0
+    if sphenix is not None:
+        for e in range(n):
+            laplacian += work[_W_LAP, e]
+            alpha_v_max = max(alpha_v_max, pairs[_AV, e])
+    return ax, ay, az, heating, v_sig_max, n, conductive, laplacian, alpha_v_max
 
 
 @njit(cache=True, parallel=True)
@@ -289,11 +340,13 @@ def _force_groups(positions, velocities, masses, h_tree, pterm_tree, rho_tree, c
                   balsara_tree, particle_reach, reach, box_min, box_max, next_node, is_leaf,
                   first, count, slot, group_first, group_count, kernel_id, alpha, gamma,
                   box_size, hubble_a2, mu_factor, n_chunks, weights, conduction, alpha_c,
-                  acc_out, dadt_out, vsig_out):
+                  sphenix, acc_out, dadt_out, vsig_out, lap_out, alpha_v_out):
     """One candidate gather per group of targets, then the pair sums of each target.
     ``weights``: None (density-entropy SPH) or the (2, N) tree-order rows a, g of
     pressure-entropy SPH; ``conduction``: None or the (2, N) tree-order rows u, P of
-    artificial conduction (:func:`_pair_terms`)."""
+    artificial conduction; ``sphenix``: None or the (3, N) tree-order rows alpha_D, alpha_V, f
+    of SPHENIX's conduction (:func:`_pair_terms`), which fill ``lap_out`` and
+    ``alpha_v_out``."""
     n_groups = group_first.shape[0]
     half = 0.5 * box_size
     pair_counts = np.zeros(n_chunks, dtype=np.int64)
@@ -344,6 +397,12 @@ def _force_groups(positions, velocities, masses, h_tree, pterm_tree, rho_tree, c
             if conduction is not None:
                 gather_into(cand[_U], conduction[0], index, n_c)
                 gather_into(cand[_P], conduction[1], index, n_c)
+            alpha_d_i = 0.0
+            f_i = 0.0
+            if sphenix is not None:
+                gather_into(cand[_AD], sphenix[0], index, n_c)
+                gather_into(cand[_AV], sphenix[1], index, n_c)
+                gather_into(cand[_F], sphenix[2], index, n_c)
             for k in range(start, stop):
                 s = slot[k]
                 if s < 0:
@@ -354,13 +413,17 @@ def _force_groups(positions, velocities, masses, h_tree, pterm_tree, rho_tree, c
                 if conduction is not None:
                     u_i = conduction[0, k]
                     p_i = conduction[1, k]
+                if sphenix is not None:
+                    alpha_d_i = sphenix[0, k]
+                    f_i = sphenix[2, k]
                 rho_i = rho_tree[k]
-                ax, ay, az, heating, v_sig_max, n_pairs, conductive = _target_sums(
+                (ax, ay, az, heating, v_sig_max, n_pairs, conductive, laplacian,
+                 alpha_v_max) = _target_sums(
                     row, alpha, positions[k, 0], positions[k, 1], positions[k, 2],
                     velocities[k, 0], velocities[k, 1], velocities[k, 2], h_tree[k],
                     pterm_tree[k], rho_i, c_tree[k], balsara_tree[k], cand, n_c, box_size,
                     half, hubble_a2, mu_factor, keep, neighbours, pairs, work, weights, a_i,
-                    g_i, conduction, alpha_c, u_i, p_i)
+                    g_i, conduction, alpha_c, u_i, p_i, sphenix, alpha_d_i, f_i)
                 acc_out[s, 0] = ax
                 acc_out[s, 1] = ay
                 acc_out[s, 2] = az
@@ -368,6 +431,9 @@ def _force_groups(positions, velocities, masses, h_tree, pterm_tree, rho_tree, c
                 if conduction is not None:
                     dadt_out[s] += (gamma - 1.0) / rho_i ** (gamma - 1.0) * conductive
                 vsig_out[s] = v_sig_max
+                if sphenix is not None:
+                    lap_out[s] = laplacian
+                    alpha_v_out[s] = alpha_v_max
                 n_pairs_chunk += n_pairs
         pair_counts[chunk] = n_pairs_chunk
     return pair_counts.sum()
@@ -378,7 +444,8 @@ def compute_hydro_forces(tree, positions, velocities, masses, smoothing_length, 
                          viscosity_alpha, gamma, box_size=None, hubble_a2=0.0, mu_factor=1.0,
                          group_size=SPH_GROUP_SIZE, check_tree=True, weighted_density=None,
                          weights=None, weight_correction=None, conduction_alpha=0.0,
-                         internal_energy=None) -> HydroResult:
+                         internal_energy=None, diffusion_alphas=None,
+                         viscosity_alphas=None) -> HydroResult:
     """Hydrodynamic accelerations, entropy rates and signal velocities of the active gas.
 
     Parameters
@@ -420,6 +487,10 @@ def compute_hydro_forces(tree, positions, velocities, masses, smoothing_length, 
     internal_energy : (n_gas,) array_like, optional
         u of all gas (needed with conduction; the scheme's u, A rho^(gamma - 1) / (gamma - 1)
         with the scheme's density).
+    diffusion_alphas, viscosity_alphas : (n_gas,) array_like, optional
+        SPHENIX's conduction (both or neither; module docstring): every gas particle's
+        conduction coefficient alpha_D and viscosity alpha; ``conduction_alpha`` is then
+        unused, and the result carries the Laplacian of u and the largest neighbour alpha.
 
     Returns
     -------
@@ -442,10 +513,18 @@ def compute_hydro_forces(tree, positions, velocities, masses, smoothing_length, 
     conduction_alpha = float(conduction_alpha)
     if not conduction_alpha >= 0:
         raise ValueError(f"conduction_alpha must be >= 0, got {conduction_alpha}")
-    if conduction_alpha > 0:
+    sphenix = diffusion_alphas is not None
+    if sphenix != (viscosity_alphas is not None):
+        raise ValueError("SPHENIX conduction needs diffusion_alphas and viscosity_alphas "
+                         "together")
+    conducting = conduction_alpha > 0 or sphenix
+    if conducting:
         if internal_energy is None:
             raise ValueError("artificial conduction needs internal_energy")
         named.append(("internal_energy", internal_energy))
+    if sphenix:
+        named += [("diffusion_alphas", diffusion_alphas),
+                  ("viscosity_alphas", viscosity_alphas)]
     for name, values in named:
         values = np.ascontiguousarray(values, dtype=np.float64)
         if values.shape != (n_gas,):
@@ -462,8 +541,11 @@ def compute_hydro_forces(tree, positions, velocities, masses, smoothing_length, 
     acceleration = np.zeros((m, 3))
     entropy_rate = np.zeros(m)
     max_signal_velocity = np.zeros(m)
+    laplacian = np.zeros(m) if sphenix else np.zeros(0)
+    alpha_v_max = np.zeros(m) if sphenix else np.zeros(0)
     if m == 0:
-        return HydroResult(acceleration, entropy_rate, max_signal_velocity, 0)
+        return HydroResult(acceleration, entropy_rate, max_signal_velocity, 0,
+                           laplacian if sphenix else None, alpha_v_max if sphenix else None)
     order = tree.order
     h = fields["smoothing_length"]
     weight_rows = None
@@ -475,10 +557,16 @@ def compute_hydro_forces(tree, positions, velocities, masses, smoothing_length, 
                                 tree_order_field(order, n_gas, fields["weight_correction"],
                                                  0.0)])
     conduction_rows = None
-    if conduction_alpha > 0:
+    if conducting:
         conduction_rows = np.stack([
             tree_order_field(order, n_gas, fields["internal_energy"], 0.0),
             tree_order_field(order, n_gas, fields["pressure"], 0.0)])
+    sphenix_rows = None
+    if sphenix:
+        sphenix_rows = np.stack([
+            tree_order_field(order, n_gas, fields["diffusion_alphas"], 0.0),
+            tree_order_field(order, n_gas, fields["viscosity_alphas"], 0.0),
+            tree_order_field(order, n_gas, fields["grad_h"], 0.0)])
     h_tree = tree_order_field(order, n_gas, h, -1.0)
     walk = prepare_walk(tree, active, h_tree, group_size)
     pair_count = _force_groups(
@@ -490,10 +578,11 @@ def compute_hydro_forces(tree, positions, velocities, masses, smoothing_length, 
         h_tree, walk.reach, tree.box_min, tree.box_max, tree.next_node, tree.is_leaf,
         tree.first, tree.count, walk.slot, walk.group_first, walk.group_count, int(kernel_id),
         float(viscosity_alpha), float(gamma), box, float(hubble_a2), float(mu_factor),
-        walk.n_chunks, weight_rows, conduction_rows, conduction_alpha, acceleration,
-        entropy_rate, max_signal_velocity)
+        walk.n_chunks, weight_rows, conduction_rows, conduction_alpha, sphenix_rows,
+        acceleration, entropy_rate, max_signal_velocity, laplacian, alpha_v_max)
     if weights is not None:
         # the entropy rate of u_i = A_i rho_bar_i^(gamma - 1) / (gamma - 1) (module docstring)
         entropy_rate *= (fields["density"][active] / fields["weighted_density"][active]) \
             ** (gamma - 1.0)
-    return HydroResult(acceleration, entropy_rate, max_signal_velocity, int(pair_count))
+    return HydroResult(acceleration, entropy_rate, max_signal_velocity, int(pair_count),
+                       laplacian if sphenix else None, alpha_v_max if sphenix else None)

@@ -59,12 +59,15 @@ molecular weight (``H_mass_fraction``, ``H_ionization_temperature``).
 Artificial conduction (``SPH: conduction: price2008``, coefficient ``diffusion_alpha``) adds
 Price (2008)'s diffusion of u to dA/dt (:mod:`galsph.sph.forces`); since it can lower A, a
 kick (and the prediction of an inactive particle) never takes A below half its value (SWIFT's
-pressure-entropy rule).
+pressure-entropy rule). ``sphenix`` is SWIFT's SPHENIX form, with a per-particle coefficient
+(``DiffusionAlpha``) that the Laplacian of u raises and the viscosity switch turns off in
+shocks (:mod:`galsph.sph.conduction`); it is advanced before each force pass from the previous
+pass's Laplacian.
 
 Parameters read: ``SPH: scheme`` (through the physics switch), ``conduction,
-diffusion_alpha, kernel, neighbours, CFL_condition, viscosity_alpha,
-viscosity_switch, viscosity_alpha_max, viscosity_alpha_min, viscosity_length, h_tolerance,
-h_min, h_max, gamma, initial_temperature, minimal_temperature, H_mass_fraction,
+diffusion_alpha, diffusion_beta, diffusion_alpha_min, diffusion_alpha_max, kernel,
+neighbours, CFL_condition, viscosity_alpha, viscosity_switch, viscosity_alpha_max,
+viscosity_alpha_min, viscosity_length, h_tolerance, h_min, h_max, gamma, initial_temperature, minimal_temperature, H_mass_fraction,
 H_ionization_temperature``.
 """
 
@@ -75,6 +78,7 @@ from typing import NamedTuple
 import numpy as np
 
 from galsph.errors import RunError
+from galsph.sph.conduction import update_diffusion_alpha
 from galsph.integrate.kdk import kick_scalar
 from galsph.sph.density import compute_density
 from galsph.sph.forces import balsara_factor, compute_hydro_forces
@@ -84,7 +88,10 @@ from galsph.physics import PHYSICS_SWITCHES
 from galsph.stages import Stage
 
 SCHEMES = PHYSICS_SWITCHES["hydro"][1:]  # the physics switch's values other than "off"
-CONDUCTION = ("off", "price2008")
+CONDUCTION = ("off", "price2008", "sphenix")
+#: Starting (sphenix) or fixed (price2008) conduction coefficient when SPH:diffusion_alpha is
+#: not given: Price (2008)'s 1 and SWIFT's SPHENIX 0.
+DIFFUSION_ALPHA_DEFAULT = {"price2008": 1.0, "sphenix": 0.0}
 #: Relative change of A at which the start-up's u -> A iteration of pressure-entropy SPH stops.
 ENTROPY_TOLERANCE = 1e-10
 #: Most density passes of that iteration before the run stops with a diagnosis.
@@ -184,9 +191,36 @@ class HydroStage(Stage):
             from galsph.config import ParameterError
             raise ParameterError(f"SPH:conduction = {self.conduction!r} is unknown; choose one "
                                  f"of {', '.join(CONDUCTION)}")
-        self.diffusion_alpha = float(sph["diffusion_alpha"]) if self.conduction != "off" else 0.0
+        self.conducting = self.conduction != "off"
+        self.sphenix = self.conduction == "sphenix"
+        self.diffusion_alpha = 0.0
+        if self.conducting:
+            value = sph["diffusion_alpha"]
+            self.diffusion_alpha = float(DIFFUSION_ALPHA_DEFAULT[self.conduction]
+                                         if value is None else value)
         if not self.diffusion_alpha >= 0:
             raise ValueError(f"SPH:diffusion_alpha must be >= 0, got {sph['diffusion_alpha']}")
+        if self.sphenix:
+            from galsph.config import ParameterError
+            self.diffusion_beta = float(sph["diffusion_beta"])
+            self.diffusion_alpha_min = float(sph["diffusion_alpha_min"])
+            self.diffusion_alpha_max = float(sph["diffusion_alpha_max"])
+            if self.viscosity_switch != "cullen_dehnen":
+                raise ParameterError("SPH:conduction sphenix turns conduction off where the "
+                                     "viscosity switch has raised alpha (shocks); it needs "
+                                     "SPH:viscosity_switch cullen_dehnen, got "
+                                     f"{self.viscosity_switch!r}")
+            if not (self.diffusion_beta >= 0
+                    and 0 <= self.diffusion_alpha_min <= self.diffusion_alpha_max):
+                raise ParameterError(
+                    "SPHENIX conduction needs SPH:diffusion_beta >= 0 and 0 <= "
+                    f"SPH:diffusion_alpha_min <= SPH:diffusion_alpha_max; got "
+                    f"{self.diffusion_beta}, {self.diffusion_alpha_min}, "
+                    f"{self.diffusion_alpha_max}")
+            if self.clock.comoving:
+                raise ParameterError("SPH:conduction sphenix is not validated in comoving "
+                                     "runs (no comoving test covers its a-factors); use off "
+                                     "or price2008")
         self.initial_energy, self.minimal_energy = temperature_energies(parameters, self.gamma)
         self.box_size = None if box_size is None else np.asarray(box_size, float)
         self.flag_entropy = int(flag_entropy)
@@ -208,7 +242,8 @@ class HydroStage(Stage):
     def prepare_output(self, particles):
         particles.InternalEnergy[:] = self.internal_energy(particles)
         particles.Pressure[:] = particles.Entropy * self.thermal_density(particles) ** self.gamma
-        particles.extra_gas_datasets = ("WeightedDensity",) if self.pressure_entropy else ()
+        particles.extra_gas_datasets = ((("WeightedDensity",) if self.pressure_entropy else ())
+                                        + (("DiffusionAlpha",) if self.sphenix else ()))
 
     # --- hooks --------------------------------------------------------------------------
     def start(self, particles, time):
@@ -220,6 +255,12 @@ class HydroStage(Stage):
             alpha = min(max(alpha, self.alpha_min), self.alpha_max)
         particles.ViscosityAlpha[:] = alpha
         particles.DensityTime[:] = time
+        if self.sphenix:
+            particles.DiffusionAlpha[:] = min(max(self.diffusion_alpha,
+                                                  self.diffusion_alpha_min),
+                                              self.diffusion_alpha_max)
+            particles.EnergyLaplacian[:] = 0.0
+            particles.NeighbourViscosityMax[:] = 0.0
         self._entropy_pending = not self.flag_entropy
         if self.initial_energy > 0:
             # SPH:initial_temperature replaces the IC's thermal state (u' in a comoving run)
@@ -233,7 +274,7 @@ class HydroStage(Stage):
         clock's kick factors from mid-step in a comoving run)."""
         self._velocities = self.clock.predicted_velocities(particles, since_mid)
         self._entropy = particles.Entropy + particles.EntropyRate * since_mid.time[: particles.n_gas]
-        if self.diffusion_alpha > 0:
+        if self.conducting:
             # conduction can lower A: never predict below half of it (the kick's limit)
             self._entropy = np.maximum(self._entropy, 0.5 * particles.Entropy)
 
@@ -248,7 +289,7 @@ class HydroStage(Stage):
 
     def kick_extra(self, particles, indices, dt):
         gas = indices < particles.n_gas
-        before = particles.Entropy[indices[gas]] if self.diffusion_alpha > 0 else None
+        before = particles.Entropy[indices[gas]] if self.conducting else None
         kick_scalar(particles.Entropy, particles.EntropyRate, indices[gas], dt[gas])
         if before is not None:
             # conduction can lower A; a kick never takes more than half of it (SWIFT's rule)
@@ -281,6 +322,7 @@ class HydroStage(Stage):
         if active_gas.size == 0:
             return
         div_old = particles.VelocityDivergence[active_gas].copy()
+        since_force = time - particles.DensityTime[active_gas]
         entropy = self._entropy
         if self._entropy_pending:
             # the IC gave u: A from it with the start-up's density pass (module docstring)
@@ -309,10 +351,19 @@ class HydroStage(Stage):
         a, hubble = self.expansion()
         mu_factor = a ** (1.5 * self.gamma - 2.5) if self.clock.comoving else 1.0
         weighted = {}
-        if self.diffusion_alpha > 0:
-            weighted = {"conduction_alpha": self.diffusion_alpha,
-                        "internal_energy": entropy * density ** (self.gamma - 1)
-                        / (self.gamma - 1)}
+        if self.conducting:
+            energy = entropy * density ** (self.gamma - 1) / (self.gamma - 1)
+            weighted = {"conduction_alpha": self.diffusion_alpha, "internal_energy": energy}
+        if self.sphenix:
+            with timers("sph conduction switch"):
+                update_diffusion_alpha(particles.DiffusionAlpha, active_gas,
+                                       particles.EnergyLaplacian, energy,
+                                       particles.SmoothingLength, particles.SignalVelocity,
+                                       particles.NeighbourViscosityMax, since_force,
+                                       self.diffusion_beta, self.diffusion_alpha_min,
+                                       self.diffusion_alpha_max, self.alpha_max)
+            weighted.update(diffusion_alphas=particles.DiffusionAlpha,
+                            viscosity_alphas=particles.ViscosityAlpha)
         if self.pressure_entropy:
             weighted.update(weighted_density=particles.WeightedDensity, weights=weights,
                             weight_correction=particles.WeightedGradH)
@@ -328,6 +379,9 @@ class HydroStage(Stage):
         particles.EntropyRate[active_gas] = (result.entropy_rate / (mu_factor * a * a)
                                              if self.clock.comoving else result.entropy_rate)
         particles.SignalVelocity[active_gas] = result.max_signal_velocity
+        if self.sphenix:
+            particles.EnergyLaplacian[active_gas] = result.energy_laplacian
+            particles.NeighbourViscosityMax[active_gas] = result.neighbour_viscosity_max
         timers.add_count("sph force pairs", int(result.pair_count))
 
     def timestep(self, particles, active):
