@@ -302,8 +302,8 @@ def build_parser() -> argparse.ArgumentParser:
     accuracy = commands.add_parser(
         "accuracy", help="sweep a scene over resolution and accuracy parameters: error "
                          "against run time, CSV and plot")
-    accuracy.add_argument("scene", help="evrard, sod, sedov, plummer, zeldovich, box, square "
-                                        "or gresho")
+    accuracy.add_argument("scene", help="evrard, sod, sedov, plummer, zeldovich, box, "
+                                        "square, gresho or kelvin_helmholtz")
     accuracy.add_argument("--quick", action="store_true",
                           help="the small sweep of the test suite (under 2 minutes)")
     accuracy.add_argument("-o", "--output", default=".",

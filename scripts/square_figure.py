@@ -2,7 +2,8 @@
 pressure-entropy SPH on ``galsph ic square``.
 
 Runs (or reuses, when ``OUTDIR/<label>`` already holds a finished run) the square test for
-each scheme (and, with ``--conduction``, density-entropy SPH with Price 2008 conduction) to
+each scheme (and, with ``--conduction``, density-entropy SPH with Price 2008's and with
+SPHENIX's conduction) to
 ``--time-end``, prints :func:`galsph.scenes.square.compare`'s metrics as a Markdown table with
 each run's wall time, and draws a slice |z - 1/2| < d/2 through the cube at t = 0 and at the
 end: every particle as a dot coloured by its ``Pressure`` over 2.5 (the exact solution is 1
@@ -31,7 +32,10 @@ from galsph.simulation import Simulation  # noqa: E402
 RUNS = {"density-entropy": ["SPH:scheme:density_entropy"],
         "pressure-entropy": ["SPH:scheme:pressure_entropy"],
         "density-entropy + conduction": ["SPH:scheme:density_entropy",
-                                         "SPH:conduction:price2008"]}
+                                         "SPH:conduction:price2008"],
+        "density-entropy + sphenix conduction": ["SPH:scheme:density_entropy",
+                                                 "SPH:conduction:sphenix",
+                                                 "SPH:viscosity_switch:cullen_dehnen"]}
 
 
 def run(label, overrides, ic, outdir, time_end):
@@ -51,7 +55,8 @@ def main(argv=None):
     parser.add_argument("-n", "--resolution", type=int, default=24)
     parser.add_argument("--time-end", type=float, default=2.0)
     parser.add_argument("--conduction", action="store_true",
-                        help="also density-entropy SPH with price2008 conduction")
+                        help="also density-entropy SPH with price2008 and sphenix "
+                             "conduction")
     parser.add_argument("--outdir", default="square_runs")
     parser.add_argument("-o", "--output", default="square.png")
     args = parser.parse_args(argv)
@@ -88,7 +93,7 @@ def main(argv=None):
             ax.set_aspect("equal")
             ax.set_xlim(0, 1)
             ax.set_ylim(0, 1)
-            ax.set_title(f"{label}, t = {snapshot_time:g}", fontsize=10)
+            ax.set_title(f"{label},\nt = {snapshot_time:g}", fontsize=9)
     fig.colorbar(dots, ax=axes, shrink=0.6, label="P / 2.5")
     fig.savefig(args.output, dpi=110)
     print(f"wrote {args.output}")

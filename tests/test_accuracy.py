@@ -188,7 +188,7 @@ def test_unknown_scene_is_named(capsys):
     from galsph.cli import main
 
     assert main(["accuracy", "noh", "--quick"]) == 2
-    assert ("box, evrard, gresho, plummer, sedov, sod, square, zeldovich"
+    assert ("box, evrard, gresho, kelvin_helmholtz, plummer, sedov, sod, square, zeldovich"
             in capsys.readouterr().err)
 
 

@@ -218,3 +218,21 @@ def test_sphenix_conducts_at_the_contact_and_not_at_the_shock(tmp_path):
         else:
             assert "DiffusionAlpha" not in gas
     assert measured["sphenix"] < 0.95 * measured["off"]  # measured 0.105 against 0.123
+
+
+def test_sphenix_needs_the_cullen_dehnen_switch_and_checks_its_parameters():
+    from galsph.config import ParameterError, default_parameters
+    from galsph.sph.stage import HydroStage
+
+    parameters = default_parameters()
+    parameters["SPH"]["conduction"] = "sphenix"
+    with pytest.raises(ParameterError, match="viscosity_switch cullen_dehnen"):
+        HydroStage(parameters)
+    parameters["SPH"]["viscosity_switch"] = "cullen_dehnen"
+    stage = HydroStage(parameters)
+    assert stage.diffusion_alpha == 0.0  # SWIFT's starting alpha_D
+    parameters["SPH"]["diffusion_alpha_min"] = 2.0
+    with pytest.raises(ParameterError, match="diffusion_alpha_min"):
+        HydroStage(parameters)
+    parameters["SPH"].update(conduction="price2008", diffusion_alpha_min=0.0)
+    assert HydroStage(parameters).diffusion_alpha == 1.0  # Price (2008)'s coefficient

@@ -184,3 +184,30 @@ def test_kelvin_helmholtz_mode_grows(tmp_path):
         grown[scheme] = result["amplitude_1.5"] / result["amplitude"][0]
     assert grown["density_entropy"] > 1.5  # measured 2.68
     assert grown["pressure_entropy"] > 1.5  # measured 2.24
+
+
+# ---------------------------------------------------------------- Agertz et al. blob
+def test_blob_ic_is_a_cloud_at_rest_in_pressure_equilibrium_with_the_wind():
+    from galsph.scenes import blob
+
+    assert SCENES["blob"] is blob
+    made = blob.make_ic(resolution=12)
+    p = made.particles
+    assert np.ptp(p.Masses) == 0.0 and p.n_dm == 0
+    np.testing.assert_array_equal(made.box_size, [32.0, 8.0, 8.0])
+    cloud = np.sum((p.Coordinates - blob.CLOUD_CENTRE) ** 2, axis=1) < 1.0
+    # the cloud at rest, the wind at Mach 2.7 of its own sound speed c_w = 1
+    assert np.all(p.Velocities[cloud] == 0.0)
+    np.testing.assert_allclose(p.Velocities[~cloud], [[2.7, 0.0, 0.0]] * np.sum(~cloud))
+    gamma = 5.0 / 3.0
+    u_wind = blob.pressure() / ((gamma - 1) * 1.0)
+    np.testing.assert_allclose(np.sqrt(gamma * (gamma - 1) * u_wind), 1.0)
+    np.testing.assert_allclose(p.InternalEnergy[cloud], u_wind / 10.0)  # P equal, rho 10x
+    # the cloud's lattice holds 10 times the mass per volume: its mass is 10 x 4 pi / 3 rho_w
+    cloud_mass = p.Masses[cloud].sum()
+    assert cloud_mass == pytest.approx(10.0 * 4.0 * np.pi / 3.0, rel=0.05)
+    # the criterion counts the whole cloud and no wind at the exact densities
+    gas = {"Density": np.where(cloud, 10.0, 1.0), "InternalEnergy": p.InternalEnergy,
+           "Masses": p.Masses}
+    assert blob.cloud_mass_fraction(gas, cloud_mass, gamma) == 1.0
+    assert blob.kh_time() == pytest.approx(1.6 * 2.0 * np.sqrt(10.0) / 2.7)

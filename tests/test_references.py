@@ -381,3 +381,46 @@ def test_noh_errors():
         noh_solution(np.ones(2), 1.0, dimensions=4)
     with pytest.raises(ValueError, match="r must be"):
         noh_solution(np.array([-1.0]), 1.0)
+
+
+# --- Kelvin-Helmholtz linear theory (galsph.references.kh_linear) -------------------------
+
+def test_spectral_derivative_is_exact_on_fourier_modes():
+    from galsph.references.kh_linear import periodic_derivative_matrix
+
+    y = np.arange(32) / 32
+    d = periodic_derivative_matrix(32)
+    np.testing.assert_allclose(d @ np.sin(6 * np.pi * y), 6 * np.pi * np.cos(6 * np.pi * y),
+                               atol=1e-11)
+    with pytest.raises(ValueError, match="even"):
+        periodic_derivative_matrix(31)
+
+
+def test_kh_linear_growth_rate_of_the_mcnally_profile_converges():
+    """The scene's reference rate (kelvin_helmholtz.LINEAR_GROWTH_RATE, solved at N = 512)
+    against the solve at N = 256: measured 2.8317 against 2.8319 (7e-5)."""
+    from galsph.references.kh_linear import growth_rate
+    from galsph.scenes import kelvin_helmholtz as kh
+
+    rate = growth_rate(kh.density, kh.shear_velocity, kh.PRESSURE, kh.GAMMA, 4 * np.pi, n=256)
+    assert rate == pytest.approx(kh.LINEAR_GROWTH_RATE, rel=3e-4)
+
+
+@pytest.mark.slow
+def test_kh_linear_growth_rate_tends_to_the_sharp_interface_rate():
+    """Thin ramps, incompressible limit (P = 1e4): sigma(L) is linear in L near 0, and its
+    extrapolation to L = 0 is the vortex sheet's k dU sqrt(rho1 rho2) / (rho1 + rho2)
+    (Chandrasekhar 1961, §101) = 5.924. Measured: 4.505 (L = 0.01), 5.223 (0.005), so 5.941
+    at L = 0 (0.3 %)."""
+    from galsph.references.kh_linear import growth_rate
+    from galsph.scenes import kelvin_helmholtz as kh
+
+    def profile(ramp):
+        return (lambda y: kh.smooth_profile(y, kh.RHO2, kh.RHO1, ramp),
+                lambda y: kh.smooth_profile(y, kh.U2, kh.U1, ramp))
+
+    k = 4 * np.pi
+    rates = [growth_rate(*profile(ramp), 1e4, kh.GAMMA, k, n=512) for ramp in (0.01, 0.005)]
+    sheet = k * (kh.U1 - kh.U2) * np.sqrt(kh.RHO1 * kh.RHO2) / (kh.RHO1 + kh.RHO2)
+    assert 2 * rates[1] - rates[0] == pytest.approx(sheet, rel=0.01)  # measured 0.003
+    assert rates[0] < rates[1] < sheet

@@ -152,8 +152,8 @@ def check_count(scene: str, value, minimum: int = 2) -> int:
 
 # The scene modules import SceneIC and the helpers above from this package, so they are
 # imported only once those names exist.
-from galsph.scenes import (evrard, gresho, halo, hernquist, kelvin_helmholtz,  # noqa: E402
-                           noh, plummer, sedov, sod, square, strong_shock)
+from galsph.scenes import (blob, evrard, gresho, halo, hernquist,  # noqa: E402
+                           kelvin_helmholtz, noh, plummer, sedov, sod, square, strong_shock)
 from galsph.scenes import (close_encounter, cold_collapse, density_spread,  # noqa: E402
                            heavy_particle)
 from galsph.scenes import constant_volume, cosmo, zeldovich  # noqa: E402
@@ -162,6 +162,7 @@ SCENES = {plummer.NAME: plummer, hernquist.NAME: hernquist, halo.NAME: halo,
           evrard.NAME: evrard,
           sod.NAME: sod, strong_shock.NAME: strong_shock, sedov.NAME: sedov, noh.NAME: noh,
           square.NAME: square, gresho.NAME: gresho, kelvin_helmholtz.NAME: kelvin_helmholtz,
+          blob.NAME: blob,
           cold_collapse.NAME: cold_collapse, close_encounter.NAME: close_encounter,
           heavy_particle.NAME: heavy_particle, density_spread.NAME: density_spread,
           zeldovich.NAME: zeldovich, constant_volume.NAME: constant_volume,

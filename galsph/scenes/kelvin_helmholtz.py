@@ -57,6 +57,13 @@ M(0) = 0.01 for the seeded mode. ``compare`` returns ``times`` and ``amplitude``
 snapshot), ``amplitude_<t>`` at t = 1, 1.5 and 2 when reached, and ``growth_rate``, the slope of
 ln M between t = 0.3 and 0.9 (the linear phase), plus ``energy_error_max``.
 
+The reference: McNally et al. publish no growth rate, so ``growth_rate_error`` is |growth_rate
+/ sigma - 1| with sigma = :data:`LINEAR_GROWTH_RATE` = 2.832, the fastest k = 4 pi mode of the
+linearised compressible Euler equations on these profiles (:mod:`galsph.references.kh_linear`).
+A converged run grows at sigma once the seed's other modes have decayed (the seed v_y is
+uniform in y, not the eigenmode), so the window starts at t = 0.3; M(0.9) ~ 0.01 e^(2.83 x 0.9)
+~ 0.13 is still linear.
+
 Options (``galsph ic kelvin_helmholtz``): ``-n/--resolution`` (64), ``--layers`` (8).
 """
 
@@ -88,27 +95,31 @@ SNAPSHOT_INTERVAL = 0.1
 STATISTICS_INTERVAL = 0.05
 AMPLITUDE_TIMES = (1.0, 1.5, 2.0)
 GROWTH_WINDOW = (0.3, 0.9)
+#: The linear growth rate of the seeded mode (k = 4 pi) on these profiles, from the
+#: linearised compressible Euler equations (:mod:`galsph.references.kh_linear`, N = 512:
+#: ``growth_rate(density, shear_velocity, PRESSURE, GAMMA, 4 pi)``; 2.8317 at N = 256).
+LINEAR_GROWTH_RATE = 2.8319
 
 
-def _profile(y, inner, outer):
+def smooth_profile(y, inner, outer, ramp=RAMP):
     """McNally et al.'s smooth two-layer profile with value ``outer`` outside the band 1/4 < y
-    < 3/4 and ``inner`` inside (module docstring)."""
+    < 3/4 and ``inner`` inside, ramps of width ``ramp`` (module docstring)."""
     y = np.asarray(y, dtype=np.float64)
     middle = 0.5 * (outer - inner)
-    return np.where(y < 0.25, outer - middle * np.exp((y - 0.25) / RAMP),
-                    np.where(y < 0.5, inner + middle * np.exp((0.25 - y) / RAMP),
-                             np.where(y < 0.75, inner + middle * np.exp((y - 0.75) / RAMP),
-                                      outer - middle * np.exp((0.75 - y) / RAMP))))
+    return np.where(y < 0.25, outer - middle * np.exp((y - 0.25) / ramp),
+                    np.where(y < 0.5, inner + middle * np.exp((0.25 - y) / ramp),
+                             np.where(y < 0.75, inner + middle * np.exp((y - 0.75) / ramp),
+                                      outer - middle * np.exp((0.75 - y) / ramp))))
 
 
 def density(y):
     """rho(y) (module docstring)."""
-    return _profile(y, RHO2, RHO1)
+    return smooth_profile(y, RHO2, RHO1)
 
 
 def shear_velocity(y):
     """v_x(y) (module docstring)."""
-    return _profile(y, U2, U1)
+    return smooth_profile(y, U2, U1)
 
 
 def recommended_parameters(gamma: float = GAMMA) -> dict:
@@ -234,6 +245,7 @@ def compare(outdir) -> dict:
     window = (times >= GROWTH_WINDOW[0] - 1e-9) & (times <= GROWTH_WINDOW[1] + 1e-9)
     result["growth_rate"] = (float(np.polyfit(times[window], np.log(amplitude[window]), 1)[0])
                              if np.count_nonzero(window) >= 2 else float("nan"))
+    result["growth_rate_error"] = abs(result["growth_rate"] / LINEAR_GROWTH_RATE - 1.0)
     statistics = profiles.read_statistics(outdir)
     result.update(energy_error_max=energy_error_max(statistics),
                   run_time_end=float(statistics["time"][-1]))

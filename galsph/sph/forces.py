@@ -270,7 +270,10 @@ def _pair_terms(row, alpha, xi, yi, zi, vxi, vyi, vzi, h_i, pterm_i, rho_i, c_i,
                 # SPHENIX (module docstring): the pressure-weighted alpha_D of the pair, the
                 # signal speed with the approach speed, the grad-h-weighted kernel gradients
                 p_j = pairs[_P, c]
-                alpha_ij = (p_i * alpha_d_i + p_j * pairs[_AD, c]) / (p_i + p_j)
+                p_sum = p_i + p_j
+                # the plain mean where both are cold (P = 0: no weight to take)
+                alpha_ij = ((p_i * alpha_d_i + p_j * pairs[_AD, c]) / p_sum if p_sum > 0.0
+                            else 0.5 * (alpha_d_i + pairs[_AD, c]))
                 v_d = 0.5 * alpha_ij * (v_u + abs(w_ij))
                 work[_W_COND, c] = m_j * v_d * du * (f_i * dw_i / rho_i
                                                      + pairs[_F, c] * dw_j / pairs[_RHO, c])

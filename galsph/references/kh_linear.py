@@ -1,0 +1,81 @@
+"""Linear growth rate of the Kelvin-Helmholtz instability on smooth, periodic shear profiles.
+
+Purpose
+-------
+The reference of :mod:`galsph.scenes.kelvin_helmholtz`: the growth rate sigma of the fastest
+mode of wavenumber k on McNally et al. (2012)'s profiles rho(y), U(y) at uniform pressure P,
+from the linearised compressible Euler equations (ideal gas, adiabatic, no gravity). With
+perturbations ~ f(y) exp(i (k x - omega t)) and U' = dU/dy::
+
+    omega u = k U u - i U' v + (k / rho) p,
+    omega v = k U v - (i / rho) dp/dy,
+    omega p = gamma P k u + k U p - i gamma P dv/dy,
+
+(u, v the x and y velocity, p the pressure perturbation; the density perturbation decouples
+because P is uniform). On the periodic y interval [0, 1) d/dy is the Fourier spectral
+differentiation matrix of N points, the 3N x 3N matrix is diagonalised (``scipy.linalg``),
+and sigma = max Im(omega). McNally et al. give no growth rate; Berlok & Pfrommer (2019) solve
+the same linear problem (with tanh profiles) and show such rates match converged simulations.
+
+Checks (``tests/test_references.py``): the rate converges with N (McNally's profile, k = 4
+pi: 2.8317, 2.8319 at N = 256, 512) and, for thin ramps in the incompressible limit (P =
+1e4), extrapolates to the sharp interface's k Delta U sqrt(rho1 rho2) / (rho1 + rho2) = 5.92
+(Chandrasekhar 1961, §101). The sign of the rate is the instability's; the fastest mode of the
+two layers comes in a pair (2.807 and 2.832: the layers' modes in and out of phase).
+
+References
+----------
+McNally, Lyra & Passy (2012), ApJS 201, 18; Berlok & Pfrommer (2019), MNRAS 485, 908;
+Chandrasekhar (1961), Hydrodynamic and Hydromagnetic Stability, §101; Trefethen (2000),
+Spectral Methods in MATLAB, ch. 3 (the periodic differentiation matrix).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.linalg import eigvals, toeplitz
+
+
+def periodic_derivative_matrix(n: int, length: float = 1.0) -> np.ndarray:
+    """The Fourier spectral d/dy on ``n`` (even) equispaced points of a periodic interval."""
+    if n < 4 or n % 2:
+        raise ValueError(f"the spectral derivative needs an even number of points >= 4, got {n}")
+    j = np.arange(1, n)
+    column = np.concatenate([[0.0], 0.5 * (-1.0) ** j / np.tan(j * np.pi / n)])
+    row = np.concatenate([[0.0], column[:0:-1]])
+    return toeplitz(column, row) * (2.0 * np.pi / length)
+
+
+def growth_rates(density, velocity, pressure: float, gamma: float, wavenumber: float,
+                 n: int = 512) -> np.ndarray:
+    """Im(omega) of every eigenmode of wavenumber ``wavenumber``, largest last.
+
+    Parameters
+    ----------
+    density, velocity : callable
+        rho(y) and U(y) on [0, 1), periodic.
+    pressure, gamma : float
+        The uniform pressure and the adiabatic index.
+    wavenumber : float
+        k of the mode along the flow.
+    n : int
+        Grid points in y.
+    """
+    y = np.arange(n) / n
+    rho = np.asarray(density(y), dtype=np.float64)
+    shear = np.asarray(velocity(y), dtype=np.float64)
+    d = periodic_derivative_matrix(n)
+    k = float(wavenumber)
+    zero = np.zeros((n, n))
+    doppler = np.diag(k * shear)
+    matrix = np.block([
+        [doppler, np.diag(-1j * (d @ shear)), np.diag(k / rho)],
+        [zero, doppler, -1j * d / rho[:, None]],
+        [gamma * pressure * k * np.eye(n), -1j * gamma * pressure * d, doppler]])
+    return np.sort(eigvals(matrix).imag)
+
+
+def growth_rate(density, velocity, pressure: float, gamma: float, wavenumber: float,
+                n: int = 512) -> float:
+    """sigma, the growth rate of the fastest mode (:func:`growth_rates`)."""
+    return float(growth_rates(density, velocity, pressure, gamma, wavenumber, n)[-1])
