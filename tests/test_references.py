@@ -424,3 +424,25 @@ def test_kh_linear_growth_rate_tends_to_the_sharp_interface_rate():
     sheet = k * (kh.U1 - kh.U2) * np.sqrt(kh.RHO1 * kh.RHO2) / (kh.RHO1 + kh.RHO2)
     assert 2 * rates[1] - rates[0] == pytest.approx(sheet, rel=0.01)  # measured 0.003
     assert rates[0] < rates[1] < sheet
+
+
+def test_kh_linear_mode_amplitude_of_the_seed():
+    """The seeded flow's M(t) in linear theory: M(0) is the seed, the same at N = 128 and
+    256 (measured 2.2e-3 relative at most), and once the seed's decaying modes have gone it
+    grows at the fastest eigenvalue: ln(M(1.5) / M(1)) / 0.5 = 2.8285 against sigma =
+    2.8319."""
+    from galsph.scenes import kelvin_helmholtz as kh
+
+    times = np.arange(16) * 0.1
+    amplitude = kh.linear_amplitude(times)
+    assert amplitude[0] == pytest.approx(kh.SEED, rel=1e-12)
+    assert amplitude[3] < amplitude[0]  # the transient dip (0.0083 at t = 0.3)
+    late = np.log(amplitude[15] / amplitude[10]) / 0.5
+    assert late == pytest.approx(kh.LINEAR_GROWTH_RATE, rel=4e-3)  # measured 1.2e-3
+    from galsph.references.kh_linear import linear_mode_amplitude
+    coarse = linear_mode_amplitude(kh.density, kh.shear_velocity, kh.PRESSURE, kh.GAMMA,
+                                   4 * np.pi, kh.SEED, kh.mode_weight, times, n=128)
+    np.testing.assert_allclose(coarse, amplitude, rtol=6e-3)
+    with pytest.raises(ValueError, match="increase from 0"):
+        linear_mode_amplitude(kh.density, kh.shear_velocity, kh.PRESSURE, kh.GAMMA,
+                              4 * np.pi, kh.SEED, kh.mode_weight, [0.1, 0.2])

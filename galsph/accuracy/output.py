@@ -72,6 +72,7 @@ METRIC_LABELS = {
     "velocity_rms_error": "rms |v_x - v_Zeldovich| / max |v_x|",
     "power_error": "rms ln(P / P_ref) below k_Nyquist at z = 0",
     "halo_mass_error": "mean |ln(M200c / M200c,ref)|, 10 largest halos",
+    "amplitude_error": "rms ln(M / M_linear), KH mode, 0 < t <= 1",
     "growth_rate_error": "|sigma / sigma_linear - 1|, KH mode, t = 0.3-0.9",
     "corner_error": "|1 - corner measure| at the end (square)",
     "pressure_blip": "max |P / P_0 - 1| at t = 0 (square)",

@@ -212,19 +212,21 @@ SWEEPS = {
                     ("TimeIntegration:time_end:0.1", "Snapshots:delta_time:0.1"), repeats=0),
     },
     "kelvin_helmholtz": {
-        # McNally et al.'s smooth KH to t = 0.9 (the end of the growth window): the growth rate
-        # of the seeded mode against linear theory's 2.832 (galsph.references.kh_linear); the
-        # scheme, conduction, kernel, viscosity switch and neighbour number around the scene's
-        # defaults at n = 32, the default also at 64
+        # McNally et al.'s smooth KH to t = 1: the mode amplitude M(t) against the linear
+        # evolution of the same seeded flow (galsph.references.kh_linear; rms ln(M / M_lin)
+        # over the snapshots), and the growth rate over t = 0.3-0.9 against the same fit to
+        # M_lin; the scheme, conduction, kernel, viscosity switch and neighbour number around
+        # the scene's defaults at n = 32, the default also at 64
         False: Sweep("kelvin_helmholtz", "resolution", (32, 64), 64,
                      {"SPH:scheme": ("pressure_entropy",), "SPH:conduction": ("price2008",),
                       "SPH:kernel": ("wendland_c4",),
                       "SPH:viscosity_switch": ("cullen_dehnen",),
                       "SPH:neighbours": (Scaled(0.75), Scaled(1.5))},
-                     (32,), ("growth_rate_error",), ("TimeIntegration:time_end:0.9",),
-                     repeats=1),
+                     (32,), ("amplitude_error", "growth_rate_error"),
+                     ("TimeIntegration:time_end:1.0",), repeats=1),
         True: Sweep("kelvin_helmholtz", "resolution", (16, 24), 24, {}, (),
-                    ("growth_rate_error",), ("TimeIntegration:time_end:0.9",), repeats=0),
+                    ("amplitude_error", "growth_rate_error"),
+                    ("TimeIntegration:time_end:0.9",), repeats=0),
     },
     "plummer": {
         False: Sweep("plummer", "n_particles", (3000, 10000), 10000,

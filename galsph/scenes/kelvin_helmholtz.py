@@ -57,12 +57,16 @@ M(0) = 0.01 for the seeded mode. ``compare`` returns ``times`` and ``amplitude``
 snapshot), ``amplitude_<t>`` at t = 1, 1.5 and 2 when reached, and ``growth_rate``, the slope of
 ln M between t = 0.3 and 0.9 (the linear phase), plus ``energy_error_max``.
 
-The reference: McNally et al. publish no growth rate, so ``growth_rate_error`` is |growth_rate
-/ sigma - 1| with sigma = :data:`LINEAR_GROWTH_RATE` = 2.832, the fastest k = 4 pi mode of the
-linearised compressible Euler equations on these profiles (:mod:`galsph.references.kh_linear`).
-A converged run grows at sigma once the seed's other modes have decayed (the seed v_y is
-uniform in y, not the eigenmode), so the window starts at t = 0.3; M(0.9) ~ 0.01 e^(2.83 x 0.9)
-~ 0.13 is still linear.
+The reference (McNally et al. publish no table to compare with): the same seeded flow evolved
+by the linearised compressible Euler equations on these profiles
+(:func:`linear_amplitude`, :mod:`galsph.references.kh_linear`), M_lin(t) = 0.0100, 0.0083,
+0.0105, 0.0150, 0.0271, 0.0486 at t = 0, 0.3, 0.5, 0.6, 0.8, 1.0 and 0.20 at 1.5: the seed (v_y
+uniform in y, not the eigenmode) first dips while its decaying modes die away, then the
+fastest mode grows at sigma = :data:`LINEAR_GROWTH_RATE` = 2.832. ``compare`` adds
+``amplitude_linear`` (every snapshot) and ``amplitude_linear_<t>`` (t = 1, 1.5);
+``amplitude_error``, the rms of ln(M / M_lin) over the snapshots 0 < t <= 1; and
+``growth_rate_linear`` (2.66: the same fit to M_lin at the snapshots, transient included) with
+``growth_rate_error`` = |growth_rate / growth_rate_linear - 1|.
 
 Options (``galsph ic kelvin_helmholtz``): ``-n/--resolution`` (64), ``--layers`` (8).
 """
@@ -99,6 +103,10 @@ GROWTH_WINDOW = (0.3, 0.9)
 #: linearised compressible Euler equations (:mod:`galsph.references.kh_linear`, N = 512:
 #: ``growth_rate(density, shear_velocity, PRESSURE, GAMMA, 4 pi)``; 2.8317 at N = 256).
 LINEAR_GROWTH_RATE = 2.8319
+#: M(t) is compared with linear theory's up to this time (M_lin(1) = 0.049: linear); linear
+#: amplitudes are reported up to LINEAR_END (M_lin(1.5) = 0.20, where billows start).
+AMPLITUDE_WINDOW_END = 1.0
+LINEAR_END = 1.5
 
 
 def smooth_profile(y, inner, outer, ramp=RAMP):
@@ -216,13 +224,29 @@ def make_ic_from_args(args) -> SceneIC:
     return make_ic(**options_from_args(make_ic, args))
 
 
+def mode_weight(y):
+    """McNally et al.'s E(y): exp(-4 pi |y - 1/4|) for y < 1/2, exp(-4 pi |(1 - y) - 1/4|)
+    otherwise."""
+    y = np.asarray(y, dtype=np.float64)
+    return np.where(y < 0.5, np.exp(-4.0 * np.pi * np.abs(y - 0.25)),
+                    np.exp(-4.0 * np.pi * np.abs((1.0 - y) - 0.25)))
+
+
+def linear_amplitude(times) -> np.ndarray:
+    """M(t) of the linear evolution of this IC's seeded flow (the reference;
+    :func:`galsph.references.kh_linear.linear_mode_amplitude`, N = 256)."""
+    from galsph.references.kh_linear import linear_mode_amplitude
+
+    return linear_mode_amplitude(density, shear_velocity, PRESSURE, GAMMA, 4.0 * np.pi, SEED,
+                                 mode_weight, times)
+
+
 def mode_amplitude(gas) -> float:
     """McNally et al.'s M of one snapshot's gas (module docstring)."""
     x = gas["Coordinates"][:, 0]
     y = gas["Coordinates"][:, 1]
     volume = gas["Masses"] / gas["Density"]
-    weight = volume * np.where(y < 0.5, np.exp(-4.0 * np.pi * np.abs(y - 0.25)),
-                               np.exp(-4.0 * np.pi * np.abs((1.0 - y) - 0.25)))
+    weight = volume * mode_weight(y)
     v_y = gas["Velocities"][:, 1]
     d = np.sum(weight)
     s = np.sum(weight * v_y * np.sin(4.0 * np.pi * x)) / d
@@ -243,9 +267,23 @@ def compare(outdir) -> dict:
         if close.any():
             result[f"amplitude_{wanted:g}"] = float(amplitude[np.argmax(close)])
     window = (times >= GROWTH_WINDOW[0] - 1e-9) & (times <= GROWTH_WINDOW[1] + 1e-9)
-    result["growth_rate"] = (float(np.polyfit(times[window], np.log(amplitude[window]), 1)[0])
-                             if np.count_nonzero(window) >= 2 else float("nan"))
-    result["growth_rate_error"] = abs(result["growth_rate"] / LINEAR_GROWTH_RATE - 1.0)
+    linear = linear_amplitude(times) if times[0] == 0.0 else np.full(times.size, np.nan)
+    result["amplitude_linear"] = linear
+    for wanted in AMPLITUDE_TIMES:
+        close = np.abs(times - wanted) < 1e-6
+        if close.any() and wanted <= LINEAR_END + 1e-9:
+            result[f"amplitude_linear_{wanted:g}"] = float(linear[np.argmax(close)])
+    if np.count_nonzero(window) >= 2:
+        result["growth_rate"] = float(np.polyfit(times[window], np.log(amplitude[window]), 1)[0])
+        result["growth_rate_linear"] = float(np.polyfit(times[window], np.log(linear[window]),
+                                                        1)[0])
+    else:
+        result["growth_rate"] = result["growth_rate_linear"] = float("nan")
+    result["growth_rate_error"] = abs(result["growth_rate"] / result["growth_rate_linear"] - 1.0)
+    compared = (times > 0.0) & (times <= AMPLITUDE_WINDOW_END + 1e-9)
+    result["amplitude_error"] = (float(np.sqrt(np.mean(np.log(amplitude[compared]
+                                                              / linear[compared]) ** 2)))
+                                 if compared.any() else float("nan"))
     statistics = profiles.read_statistics(outdir)
     result.update(energy_error_max=energy_error_max(statistics),
                   run_time_end=float(statistics["time"][-1]))
