@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import argparse
 import os
-import time
 from pathlib import Path
 
 import matplotlib
@@ -26,7 +25,8 @@ import numpy as np  # noqa: E402
 
 from galsph.analysis import profiles  # noqa: E402
 from galsph.scenes import blob, write_scene_ic  # noqa: E402
-from galsph.simulation import Simulation  # noqa: E402
+# the square figure's run-or-reuse helper (scripts/ is on sys.path when a script runs)
+from square_figure import run  # noqa: E402
 
 RUNS = {"density-entropy": ["SPH:scheme:density_entropy"],
         "pressure-entropy": ["SPH:scheme:pressure_entropy"],
@@ -35,18 +35,6 @@ RUNS = {"density-entropy": ["SPH:scheme:density_entropy"],
         "density-entropy + sphenix": ["SPH:scheme:density_entropy", "SPH:conduction:sphenix",
                                       "SPH:viscosity_switch:cullen_dehnen"]}
 TABLE_TIMES = (0.0, 0.5, 1.0, 1.5, 2.0, 2.5)
-
-
-def run(label, overrides, ic, outdir, time_end):
-    """The run's directory and its wall time (None when an earlier run is reused)."""
-    out = Path(outdir) / label.replace(" ", "").replace("+", "_")
-    if (out / "statistics.txt").exists() \
-            and profiles.read_statistics(out)["time"][-1] >= time_end - 1e-9:
-        return out, None
-    begin = time.perf_counter()
-    Simulation.from_ic(ic, output_dir=out, verbose=False,
-                       overrides=[*overrides, f"TimeIntegration:time_end:{time_end!r}"]).run()
-    return out, time.perf_counter() - begin
 
 
 def main(argv=None):
