@@ -1,7 +1,8 @@
 """The Kelvin-Helmholtz and Gresho figures of docs/validation.md, from finished runs.
 
 Kelvin-Helmholtz (``kh``): the mode amplitude M(t) of every run (McNally et al. 2012, through
-:func:`galsph.scenes.kelvin_helmholtz.compare`) on one axis, and the density in a slab through
+:func:`galsph.scenes.kelvin_helmholtz.compare`) on one axis with linear theory's M_lin(t) of
+the same seed (:mod:`galsph.references.kh_linear`), and the density in a slab through
 the last snapshot of each run. Gresho (``gresho``): v_phi against r at t = 1 for every run,
 each particle a dot, with the exact profile. Each prints its metrics as a Markdown table.
 
@@ -26,8 +27,10 @@ from galsph.scenes import gresho, kelvin_helmholtz  # noqa: E402
 
 def kh_figure(runs, labels, output):
     fig, axes = plt.subplots(1, len(runs) + 1, figsize=(4.2 * (len(runs) + 1), 4.2))
-    print("| run | N | growth rate (0.3-0.9) | M(1) | M(1.5) | max \\|dE/E\\| |")
-    print("|---|---|---|---|---|---|")
+    print("| run | N | growth rate (0.3-0.9) | M(1) | M(1.5) | rms ln(M / M_lin), t <= 1 | "
+          "max \\|dE/E\\| |")
+    print("|---|---|---|---|---|---|---|")
+    longest = None
     for k, (run, label) in enumerate(zip(runs, labels)):
         metrics = kelvin_helmholtz.compare(run)
         path = profiles.snapshot_times(run)[-1][1]
@@ -35,8 +38,10 @@ def kh_figure(runs, labels, output):
         print(f"| {label} | {gas['Masses'].size} | {metrics['growth_rate']:.2f} | "
               f"{metrics.get('amplitude_1', float('nan')):.4f} | "
               f"{metrics.get('amplitude_1.5', float('nan')):.4f} | "
-              f"{metrics['energy_error_max']:.1e} |")
+              f"{metrics['amplitude_error']:.3f} | {metrics['energy_error_max']:.1e} |")
         axes[0].semilogy(metrics["times"], metrics["amplitude"], "o-", ms=3, label=label)
+        if longest is None or metrics["times"][-1] > longest[0][-1]:
+            longest = (metrics["times"], metrics["amplitude_linear"])
         x = gas["Coordinates"]
         slab = x[:, 2] < 0.5 * np.min(x[:, 2]) + np.cbrt(gas["Masses"][0])
         ax = axes[k + 1]
@@ -46,6 +51,12 @@ def kh_figure(runs, labels, output):
         ax.set_xlim(0, 1)
         ax.set_ylim(0, 1)
         ax.set_title(f"{label}, t = {gas['time']:g}", fontsize=10)
+    times, linear = longest
+    keep = times <= kelvin_helmholtz.LINEAR_END + 1e-9
+    print(f"| linear theory (kh_linear) | | {kelvin_helmholtz.LINEAR_GROWTH_RATE:.2f} (mode) | "
+          f"{linear[np.argmin(np.abs(times - 1.0))]:.4f} | "
+          f"{linear[np.argmin(np.abs(times - 1.5))]:.4f} | 0 | |")
+    axes[0].semilogy(times[keep], linear[keep], "k--", lw=1, label="linear theory")
     axes[0].set_xlabel("t")
     axes[0].set_ylabel("mode amplitude M")
     axes[0].legend(fontsize=8)

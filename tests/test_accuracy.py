@@ -299,3 +299,16 @@ def test_plummer_force_errors_agree_with_an_independent_direct_sum(quick_sweeps)
         print(opening, row.get("Gravity:theta") or row.get("Gravity:alpha"),
               float(row["force_rms"]), independent)
         assert float(row["force_rms"]) == pytest.approx(independent, rel=0.10)
+
+
+def test_a_varied_kernel_brings_its_own_neighbour_number():
+    """The mixing sweeps vary the kernel beside the neighbour number: the other kernel runs at
+    its own default (Wendland C4 at 200, not the cubic spline's 48, and the reverse)."""
+    from galsph.accuracy.sweeps import sweep_for, sweep_points
+
+    for scene, kernel, neighbours in (("gresho", "wendland_c4", 200),
+                                      ("kelvin_helmholtz", "cubic_spline", 48),
+                                      ("square", "cubic_spline", 48)):
+        varied = [p["knobs"] for p in sweep_points(sweep_for(scene))
+                  if not p["default"] and p["knobs"]["SPH:kernel"] == kernel]
+        assert varied and all(k["SPH:neighbours"] == neighbours for k in varied), scene

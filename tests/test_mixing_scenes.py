@@ -152,7 +152,8 @@ def test_kelvin_helmholtz_ic_follows_the_smooth_profile():
         exact = quad(kh.density, 0.0, cut, points=[0.25, 0.5, 0.75])[0] * made.box_size[2]
         assert abs(p.Masses[0] * np.searchsorted(order, cut) - exact) < row_mass
     # u gives a uniform pressure with the particles' own SPH density, which follows the
-    # profile smoothed by the kernel (measured: within 10.7 % of rho(y) at n = 32)
+    # profile smoothed by the kernel (measured: within 11.5 % of rho(y) at n = 32, Wendland C4
+    # at 200 neighbours, the scene's kernel)
     rho, _ = kh.sph_density(p.Coordinates, p.Masses[0], p.SmoothingLength, made.box_size)
     # (a second density pass from the first one's h moves h within its 1e-4 tolerance: the
     # pressures agree to 3.5e-6)
@@ -166,24 +167,40 @@ def test_kelvin_helmholtz_ic_follows_the_smooth_profile():
 
 
 @pytest.mark.slow
-def test_kelvin_helmholtz_mode_grows(tmp_path):
-    """n = 32 to t = 1.5, each scheme: M grows from the seed's 0.01 (docs/validation.md: not yet
-    converged in resolution at n = 32-64, so only the growth is asserted)."""
+def test_kelvin_helmholtz_converges_to_linear_theory(tmp_path):
+    """The scene's defaults (Wendland C4 at 200 neighbours) at n = 32 and 64 to t = 1.5, and
+    pressure-entropy SPH at 64: M(t) approaches linear theory's M_lin(t) of the same seed as n
+    grows (rms ln(M / M_lin) over 0 < t <= 1), and pressure-entropy SPH grows no slower than
+    density-entropy SPH. The cubic spline does not converge (0.29 at n = 32, 0.62 at 64:
+    docs/validation.md), which is why C4 is the scene's kernel."""
     from galsph.scenes import kelvin_helmholtz as kh
 
-    path = tmp_path / "kh.hdf5"
-    subprocess.run([sys.executable, "-m", "galsph", "ic", "kelvin_helmholtz", "-n", "32", "-o",
-                    str(path)], check=True, capture_output=True)
-    grown = {}
-    for scheme in ("density_entropy", "pressure_entropy"):
-        Simulation.from_ic(path, output_dir=tmp_path / scheme, verbose=False,
+    results = {}
+    for n, scheme in ((32, "density_entropy"), (64, "density_entropy"),
+                      (64, "pressure_entropy")):
+        path = tmp_path / f"kh{n}.hdf5"
+        if not path.exists():
+            subprocess.run([sys.executable, "-m", "galsph", "ic", "kelvin_helmholtz", "-n",
+                            str(n), "-o", str(path)], check=True, capture_output=True)
+        out = tmp_path / f"{scheme}_{n}"
+        Simulation.from_ic(path, output_dir=out, verbose=False,
                            overrides=[f"SPH:scheme:{scheme}",
                                       "TimeIntegration:time_end:1.5"]).run()
-        result = kh.compare(tmp_path / scheme)
+        result = kh.compare(out)
         assert result["amplitude"][0] == pytest.approx(0.01, rel=0.02)
-        grown[scheme] = result["amplitude_1.5"] / result["amplitude"][0]
-    assert grown["density_entropy"] > 1.5  # measured 2.68
-    assert grown["pressure_entropy"] > 1.5  # measured 2.24
+        results[(n, scheme)] = result
+        print(n, scheme, {key: round(float(result[key]), 4) for key in
+                          ("amplitude_1", "amplitude_1.5", "growth_rate", "growth_rate_error",
+                           "amplitude_error", "energy_error_max")})
+    coarse, fine = results[(32, "density_entropy")], results[(64, "density_entropy")]
+    pressure = results[(64, "pressure_entropy")]
+    # measured with the previous IC (u from the cubic spline's density): 0.40 -> 0.14, and
+    # the growth rate 1.95 -> 2.36 against linear theory's 2.66 over the same window
+    assert fine["amplitude_error"] < 0.6 * coarse["amplitude_error"]
+    assert fine["amplitude_error"] < 0.3
+    assert fine["growth_rate_error"] < coarse["growth_rate_error"]
+    # measured 2.45 against 2.36 (amplitude error 0.08)
+    assert pressure["growth_rate"] >= 0.95 * fine["growth_rate"]
 
 
 # ---------------------------------------------------------------- Agertz et al. blob

@@ -216,10 +216,11 @@ SWEEPS = {
         # evolution of the same seeded flow (galsph.references.kh_linear; rms ln(M / M_lin)
         # over the snapshots), and the growth rate over t = 0.3-0.9 against the same fit to
         # M_lin; the scheme, conduction, kernel, viscosity switch and neighbour number around
-        # the scene's defaults at n = 32, the default also at 64
+        # the scene's defaults (density-entropy, Wendland C4 at 200 neighbours) at n = 32,
+        # the default also at 64
         False: Sweep("kelvin_helmholtz", "resolution", (32, 64), 64,
                      {"SPH:scheme": ("pressure_entropy",), "SPH:conduction": ("price2008",),
-                      "SPH:kernel": ("wendland_c4",),
+                      "SPH:kernel": ("cubic_spline",),
                       "SPH:viscosity_switch": ("cullen_dehnen",),
                       "SPH:neighbours": (Scaled(0.75), Scaled(1.5))},
                      (32,), ("amplitude_error", "growth_rate_error"),
@@ -292,7 +293,10 @@ def default_values(sweep: Sweep, size=None) -> dict:
 
 def sweep_points(sweep: Sweep) -> list[dict]:
     """Every run of the sweep: ``{"size": s, "knobs": {knob: value}, "default": bool}`` (and
-    ``"repeat": seed`` for the repeats of the default)."""
+    ``"repeat": seed`` for the repeats of the default). A varied ``SPH:kernel`` brings its own
+    default neighbour number where ``SPH:neighbours`` is a knob too."""
+    from galsph.sph.kernels import kernel_by_name
+
     points = []
     for size in sweep.sizes:
         defaults = default_values(sweep, size)
@@ -308,6 +312,10 @@ def sweep_points(sweep: Sweep) -> list[dict]:
                     continue
                 knobs = dict(defaults)
                 knobs[knob] = value
+                if knob == "SPH:kernel" and "SPH:neighbours" in knobs:
+                    # another kernel at its own neighbour number (Wendland C4 at 48, the cubic
+                    # spline's, is a different, narrower smoothing than at its 200)
+                    knobs["SPH:neighbours"] = int(kernel_by_name(value).default_neighbours)
                 varied.append({"size": size, "knobs": knobs, "default": False})
         # the repeats are spread through the size's runs, so that their median samples the
         # machine's speed over the same stretch of time as the runs it is compared with

@@ -31,18 +31,20 @@ and (k + 1/2) L_z / n_z (a cubic lattice where rho is uniform); a row's thicknes
 over rho(y) L_x L_z, so the rows follow the mass coordinate of rho(y) exactly (rounding the
 counts only moves the rows' spacing, by < 1 / (2 n s) relative).
 
-u = P / ((gamma - 1) rho_i) with rho_i the particles' own SPH density (cubic spline, 48
-neighbours: the scene's kernel), not rho(y_i): the ramp (L = 0.025) is narrower than the
-kernel at these resolutions (h = 2.25 d0 = 0.035 at n = 64), so the SPH density of the ramps
+u = P / ((gamma - 1) rho_i) with rho_i the particles' own SPH density (the scene's kernel,
+:data:`KERNEL`, at its 200 neighbours), not rho(y_i): the ramp (L = 0.025) is narrower than the
+kernel at these resolutions (h = 3.6 d0 = 0.057 at n = 64), so the SPH density of the ramps
 is the profile smoothed, and u from rho(y) would start the run with pressure errors of 11 % at
-the ramps (measured at n = 32), whose sound waves (rms v_y 0.022 at t = 0.1, twice the seed)
-swamp the seeded mode. From the SPH density a density-entropy run starts in discrete pressure
-equilibrium (its IC is also its first density pass, so ``SmoothingLength`` is that pass's h).
+the ramps (measured at n = 32, cubic spline), whose sound waves (rms v_y 0.022 at t = 0.1,
+twice the seed) swamp the seeded mode. From the SPH density a density-entropy run with this
+kernel starts in discrete pressure equilibrium (its IC is also its first density pass, so
+``SmoothingLength`` is that pass's h); a run with another kernel starts slightly off it.
 
 Recommended run
 ---------------
 ``TimeIntegration: time_end 2, dt_max 0.01``; ``Snapshots: delta_time 0.1``; ``Statistics:
-delta_time 0.05``; ``InitialConditions: periodic 1``.
+delta_time 0.05``; ``InitialConditions: periodic 1``; ``SPH: kernel wendland_c4`` (200
+neighbours; :data:`KERNEL`).
 
 Comparison (:func:`compare`)
 ----------------------------
@@ -93,6 +95,10 @@ PRESSURE = 2.5
 SEED = 0.01
 DEFAULT_RESOLUTION = 64
 DEFAULT_LAYERS = 8
+KERNEL = "wendland_c4"
+"""Against linear theory's M(t) (``compare``'s ``amplitude_error``) Wendland C4 at its 200
+neighbours gives 0.40 and 0.14 at n = 32 and 64, converging; the cubic spline at 48 gives 0.29
+and 0.62, its mode growing ever slower as n grows (docs/validation.md)."""
 TIME_END = 2.0
 DT_MAX = 0.01
 SNAPSHOT_INTERVAL = 0.1
@@ -132,7 +138,8 @@ def shear_velocity(y):
 
 def recommended_parameters(gamma: float = GAMMA) -> dict:
     """The parameter layer of a Kelvin-Helmholtz run (see the module docstring)."""
-    return hydro_parameter_layer(gamma, TIME_END, DT_MAX, SNAPSHOT_INTERVAL, STATISTICS_INTERVAL)
+    return hydro_parameter_layer(gamma, TIME_END, DT_MAX, SNAPSHOT_INTERVAL, STATISTICS_INTERVAL,
+                                 kernel=KERNEL)
 
 
 def add_arguments(parser) -> None:
@@ -207,7 +214,8 @@ def make_ic(*, resolution: int = DEFAULT_RESOLUTION, layers: int = DEFAULT_LAYER
 
 
 def sph_density(positions, mass, h_guess, box):
-    """The particles' SPH density and h (cubic spline, 48 neighbours; periodic ``box``)."""
+    """The particles' SPH density and h (:data:`KERNEL` at its default neighbour number;
+    periodic ``box``)."""
     from galsph.sph import KERNELS, compute_density
     from galsph.tree import build_tree
 
@@ -215,7 +223,8 @@ def sph_density(positions, mass, h_guess, box):
     masses = np.full(n, mass)
     tree = build_tree(positions, masses, np.full(n, 1e-3))
     result = compute_density(tree, positions, np.zeros_like(positions), masses, h_guess,
-                             np.arange(n), n, KERNELS["cubic_spline"].id, 48, box_size=box)
+                             np.arange(n), n, KERNELS[KERNEL].id,
+                             KERNELS[KERNEL].default_neighbours, box_size=box)
     return result.density, result.smoothing_length
 
 
