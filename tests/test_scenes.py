@@ -13,10 +13,10 @@ from scipy import integrate, stats
 
 from galsph.config import default_parameters, merge_parameters
 from galsph.particles import DARK_MATTER
-from galsph.scenes import (SCENES, SceneIC, close_encounter, cold_collapse, constant_volume, cosmo,
-                           density_spread, evrard, gresho, halo, heavy_particle, hernquist,
-                           kelvin_helmholtz, noh, plummer, scene_by_name, sedov, sod, square,
-                           strong_shock, zeldovich)
+from galsph.scenes import (SCENES, SceneIC, blob, close_encounter, cold_collapse,
+                           constant_volume, cosmo, density_spread, evrard, gresho, halo,
+                           heavy_particle, hernquist, kelvin_helmholtz, noh, plummer,
+                           scene_by_name, sedov, sod, square, strong_shock, zeldovich)
 from galsph.units import MSUN_IN_G, UnitSystem
 
 
@@ -67,7 +67,7 @@ def test_registry_lists_both_scenes_and_rejects_unknown_names():
                       "heavy_particle": heavy_particle, "density_spread": density_spread,
                       "zeldovich": zeldovich, "constant_volume": constant_volume,
                       "cosmo": cosmo, "square": square, "gresho": gresho,
-                      "kelvin_helmholtz": kelvin_helmholtz}
+                      "kelvin_helmholtz": kelvin_helmholtz, "blob": blob}
     assert scene_by_name("hernquist") is hernquist
     with pytest.raises(ValueError, match="halo, heavy_particle, hernquist, kelvin_helmholtz, "
                                          "noh, plummer"):
