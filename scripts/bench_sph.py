@@ -7,11 +7,13 @@ of ``--repeat`` runs, in microseconds per particle per pass and in neighbour pai
 per core (pairs / wall time / threads); the first call (numba compile or cache load) is
 reported separately. The last line is the headline figure with the machine's core count.
 ``--schemes density_entropy pressure_entropy`` times both SPH schemes (pressure-entropy: the
-entropy-weighted sums in the density pass, A = 1 +- 10 %), ``--conduction`` adds Price 2008's
-conduction to the force pass, so their cost is measured beside the default's in one run.
+entropy-weighted sums in the density pass, A = 1 +- 10 %), ``--conduction off price2008
+sphenix`` times the force pass without and with each artificial conduction (sphenix: alpha_D
+uniform in [0, 1), viscosity alpha in [0, 2)), so their costs are measured side by side in one
+run.
 
 Usage: ``python scripts/bench_sph.py [--n-side 46] [--repeat 7] [--kernels cubic_spline ...]
-[--schemes density_entropy ...] [--conduction]``
+[--schemes density_entropy ...] [--conduction off price2008 sphenix]``
 """
 
 from __future__ import annotations
@@ -61,7 +63,9 @@ def main():
     parser.add_argument("--kernels", nargs="+", default=["cubic_spline", "wendland_c4"])
     parser.add_argument("--schemes", nargs="+", default=["density_entropy"],
                         choices=["density_entropy", "pressure_entropy"])
-    parser.add_argument("--conduction", action="store_true", help="price2008 in the forces")
+    parser.add_argument("--conduction", nargs="+", default=["off"],
+                        choices=["off", "price2008", "sphenix"],
+                        help="conduction in the force pass, each timed in turn (default off)")
     args = parser.parse_args()
     x, v, m = glass_like_box(args.n_side)
     n = x.shape[0]
@@ -99,24 +103,30 @@ def main():
                          * dens.weighted_dh / (3.0 * dens.density)}
             pressure = entropy * thermal**GAMMA
             c = np.sqrt(GAMMA * pressure / thermal)
-            if args.conduction:
-                extra.update(conduction_alpha=1.0,
-                             internal_energy=pressure / ((GAMMA - 1.0) * thermal))
             balsara = balsara_factor(dens.div_v, dens.curl_v, c, dens.smoothing_length)
-            first_f, med_f, min_f, hydro = timed(lambda: compute_hydro_forces(
-                tree, x, v, m, dens.smoothing_length, dens.density, dens.grad_h, pressure, c,
-                balsara, active, n, kernel.id, 0.8, GAMMA, box_size=1.0, **extra), args.repeat)
             rate_d = dens.n_neighbours.sum() / med_d / cores
-            rate_f = hydro.pair_count / med_f / cores
-            label = scheme + (" +cond" if args.conduction else "")
             print(f"{name:<14}{scheme:<22}{'density':<9}{n_ngb:>6.0f}{first_d:>14.2f}{med_d:>10.3f}"
                   f"{min_d:>11.3f}{1e6 * med_d / n:>13.2f}{dens.n_neighbours.mean():>12.1f}"
                   f"{rate_d:>14.2e}")
-            print(f"{name:<14}{label:<22}{'force':<9}{n_ngb:>6.0f}{first_f:>14.2f}{med_f:>10.3f}"
-                  f"{min_f:>11.3f}{1e6 * med_f / n:>13.2f}{hydro.pair_count / n:>12.1f}"
-                  f"{rate_f:>14.2e}")
-            if headline is None:
-                headline = (name, n_ngb, med_d, med_f, rate_d, rate_f)
+            for conduction in args.conduction:
+                forces = dict(extra)
+                if conduction != "off":
+                    forces.update(conduction_alpha=1.0,
+                                  internal_energy=pressure / ((GAMMA - 1.0) * thermal))
+                if conduction == "sphenix":
+                    forces.update(diffusion_alphas=rng.random(n),
+                                  viscosity_alphas=2.0 * rng.random(n))
+                first_f, med_f, min_f, hydro = timed(lambda: compute_hydro_forces(
+                    tree, x, v, m, dens.smoothing_length, dens.density, dens.grad_h, pressure,
+                    c, balsara, active, n, kernel.id, 0.8, GAMMA, box_size=1.0, **forces),
+                    args.repeat)
+                rate_f = hydro.pair_count / med_f / cores
+                label = scheme + ("" if conduction == "off" else f" +{conduction}")
+                print(f"{name:<14}{label:<22}{'force':<9}{n_ngb:>6.0f}{first_f:>14.2f}"
+                      f"{med_f:>10.3f}{min_f:>11.3f}{1e6 * med_f / n:>13.2f}"
+                      f"{hydro.pair_count / n:>12.1f}{rate_f:>14.2e}")
+                if headline is None:
+                    headline = (name, n_ngb, med_d, med_f, rate_d, rate_f)
     name, n_ngb, med_d, med_f, rate_d, rate_f = headline
     print(f"headline: {name} N_ngb={n_ngb:.0f}, N={n}, {cores} cores (median of {args.repeat}): "
           f"density {1e6 * med_d / n:.2f} us/particle ({rate_d:.2e} pairs/s/core), force "
