@@ -79,7 +79,7 @@ def main():
     print(f"N = {n} gas, periodic unit box, perturbed lattice; numba threads = {cores}, "
           f"os.cpu_count = {os.cpu_count()}; tree build {t_tree / 2:.3f} s")
     entropy = 1.0 + 0.1 * (2.0 * rng.random(n) - 1.0)
-    print(f"{'kernel':<14}{'scheme':<26}{'pass':<9}{'N_ngb':>6}{'first call s':>14}{'median s':>10}"
+    print(f"{'kernel':<14}{'scheme':<28}{'pass':<9}{'N_ngb':>6}{'first call s':>14}{'median s':>10}"
           f"{'fastest s':>11}{'us/particle':>13}{'pairs/part':>12}{'pairs/s/core':>14}")
     headline = None
     for name in args.kernels:
@@ -105,7 +105,7 @@ def main():
             c = np.sqrt(GAMMA * pressure / thermal)
             balsara = balsara_factor(dens.div_v, dens.curl_v, c, dens.smoothing_length)
             rate_d = dens.n_neighbours.sum() / med_d / cores
-            print(f"{name:<14}{scheme:<26}{'density':<9}{n_ngb:>6.0f}{first_d:>14.2f}{med_d:>10.3f}"
+            print(f"{name:<14}{scheme:<28}{'density':<9}{n_ngb:>6.0f}{first_d:>14.2f}{med_d:>10.3f}"
                   f"{min_d:>11.3f}{1e6 * med_d / n:>13.2f}{dens.n_neighbours.mean():>12.1f}"
                   f"{rate_d:>14.2e}")
             for conduction in args.conduction:
@@ -122,7 +122,7 @@ def main():
                     args.repeat)
                 rate_f = hydro.pair_count / med_f / cores
                 label = scheme + ("" if conduction == "off" else f" +{conduction}")
-                print(f"{name:<14}{label:<26}{'force':<9}{n_ngb:>6.0f}{first_f:>14.2f}"
+                print(f"{name:<14}{label:<28}{'force':<9}{n_ngb:>6.0f}{first_f:>14.2f}"
                       f"{med_f:>10.3f}{min_f:>11.3f}{1e6 * med_f / n:>13.2f}"
                       f"{hydro.pair_count / n:>12.1f}{rate_f:>14.2e}")
                 if headline is None:
