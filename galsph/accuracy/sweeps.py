@@ -222,7 +222,9 @@ SWEEPS = {
                      {"SPH:scheme": ("pressure_entropy",), "SPH:conduction": ("price2008",),
                       "SPH:kernel": ("cubic_spline",),
                       "SPH:viscosity_switch": ("cullen_dehnen",),
-                      "SPH:neighbours": (Scaled(0.75), Scaled(1.5))},
+                      # not x1.5: the slab's half-thickness (4 / n) bounds the kernel support,
+                      # and C4 at 300 neighbours needs h = 4.15 / n
+                      "SPH:neighbours": (Scaled(0.75),)},
                      (32,), ("amplitude_error", "growth_rate_error"),
                      ("TimeIntegration:time_end:1.0",), repeats=1),
         True: Sweep("kelvin_helmholtz", "resolution", (16, 24), 24, {}, (),
