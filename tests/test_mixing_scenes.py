@@ -228,3 +228,17 @@ def test_blob_ic_is_a_cloud_at_rest_in_pressure_equilibrium_with_the_wind():
            "Masses": p.Masses}
     assert blob.cloud_mass_fraction(gas, cloud_mass, gamma) == 1.0
     assert blob.kh_time() == pytest.approx(1.6 * 2.0 * np.sqrt(10.0) / 2.7)
+
+
+def test_a_kernel_wider_than_the_slab_is_named(tmp_path):
+    """Too many neighbours for the thin slab: h cannot converge below half the box's shortest
+    side, and the error says so (not only that h did not converge)."""
+    from galsph.errors import RunError
+
+    path = tmp_path / "kh.hdf5"
+    subprocess.run([sys.executable, "-m", "galsph", "ic", "kelvin_helmholtz", "-n", "16", "-o",
+                    str(path)], check=True, capture_output=True)
+    with pytest.raises(RunError, match="half the periodic box's shortest side"):
+        Simulation.from_ic(path, output_dir=tmp_path / "out", verbose=False,
+                           overrides=["SPH:neighbours:400",
+                                      "TimeIntegration:time_end:0.01"]).run()

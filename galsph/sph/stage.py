@@ -426,9 +426,16 @@ class HydroStage(Stage):
             failed = np.flatnonzero(~result.converged)[:5]
             ids = ", ".join(str(int(i)) for i in particles.ParticleIDs[active_gas[failed]])
             lengths = ", ".join(f"{h:.3g}" for h in result.smoothing_length[failed])
+            hint = ""
+            if self.box_size is not None:
+                shortest = float(np.min(self.box_size))
+                if np.any(result.smoothing_length[failed] >= 0.45 * shortest):
+                    hint = (f"; h reaches half the periodic box's shortest side ({shortest:g}):"
+                            f" the kernel of SPH:neighbours = {self.neighbours:g} needs more "
+                            f"particles across the box, or fewer neighbours")
             raise RunError(f"smoothing length did not converge for gas particle(s) ID {ids} "
                            f"(h = {lengths}; SPH:h_min = {self.h_min:g}, SPH:h_max = "
-                           f"{self.h_max:g})")
+                           f"{self.h_max:g}){hint}")
         particles.SmoothingLength[active_gas] = result.smoothing_length
         particles.Density[active_gas] = result.density
         particles.GradH[active_gas] = result.grad_h
