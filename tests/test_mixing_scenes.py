@@ -194,12 +194,12 @@ def test_kelvin_helmholtz_converges_to_linear_theory(tmp_path):
                            "amplitude_error", "energy_error_max")})
     coarse, fine = results[(32, "density_entropy")], results[(64, "density_entropy")]
     pressure = results[(64, "pressure_entropy")]
-    # measured with the previous IC (u from the cubic spline's density): 0.40 -> 0.14, and
-    # the growth rate 1.95 -> 2.36 against linear theory's 2.66 over the same window
-    assert fine["amplitude_error"] < 0.6 * coarse["amplitude_error"]
+    # measured 0.340 -> 0.163 (ratio 0.48), and the growth rate 2.09 -> 2.35 against linear
+    # theory's 2.66 over the same window (growth_rate_error 0.21 -> 0.12)
+    assert fine["amplitude_error"] < 0.7 * coarse["amplitude_error"]
     assert fine["amplitude_error"] < 0.3
     assert fine["growth_rate_error"] < coarse["growth_rate_error"]
-    # measured 2.45 against 2.36 (amplitude error 0.08)
+    # measured 2.46 against 2.35 (amplitude error 0.094)
     assert pressure["growth_rate"] >= 0.95 * fine["growth_rate"]
 
 

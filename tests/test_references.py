@@ -406,24 +406,20 @@ def test_kh_linear_growth_rate_of_the_mcnally_profile_converges():
     assert rate == pytest.approx(kh.LINEAR_GROWTH_RATE, rel=3e-4)
 
 
-@pytest.mark.slow
-def test_kh_linear_growth_rate_tends_to_the_sharp_interface_rate():
-    """Thin ramps, incompressible limit (P = 1e4): sigma(L) is linear in L near 0, and its
-    extrapolation to L = 0 is the vortex sheet's k dU sqrt(rho1 rho2) / (rho1 + rho2)
-    (Chandrasekhar 1961, §101) = 5.924. Measured: 4.505 (L = 0.01), 5.223 (0.005), so 5.941
-    at L = 0 (0.3 %)."""
+def test_kh_linear_growth_rate_of_the_tanh_shear_layer_is_michalkes():
+    """The incompressible (P = 1e4: Mach 0.008), uniform-density tanh layer U = U0 tanh(y /
+    delta) has its fastest mode at k delta = 0.4446 growing at 0.1897 U0 / delta (Michalke
+    1964; Drazin & Reid 2004, §31). Two such layers 25 delta apart in the periodic interval,
+    delta = 0.02: measured 1.8e-5 off at N = 256."""
     from galsph.references.kh_linear import growth_rate
-    from galsph.scenes import kelvin_helmholtz as kh
 
-    def profile(ramp):
-        return (lambda y: kh.smooth_profile(y, kh.RHO2, kh.RHO1, ramp),
-                lambda y: kh.smooth_profile(y, kh.U2, kh.U1, ramp))
+    delta = 0.02
 
-    k = 4 * np.pi
-    rates = [growth_rate(*profile(ramp), 1e4, kh.GAMMA, k, n=512) for ramp in (0.01, 0.005)]
-    sheet = k * (kh.U1 - kh.U2) * np.sqrt(kh.RHO1 * kh.RHO2) / (kh.RHO1 + kh.RHO2)
-    assert 2 * rates[1] - rates[0] == pytest.approx(sheet, rel=0.01)  # measured 0.003
-    assert rates[0] < rates[1] < sheet
+    def shear(y):
+        return np.tanh((y - 0.25) / delta) - np.tanh((y - 0.75) / delta) - 1.0
+
+    rate = growth_rate(np.ones_like, shear, 1e4, 5.0 / 3.0, 0.4446 / delta, n=256)
+    assert rate == pytest.approx(0.1897 / delta, rel=1e-4)
 
 
 def test_kh_linear_mode_amplitude_of_the_seed():

@@ -18,15 +18,16 @@ and sigma = max Im(omega). McNally et al. give no growth rate; Berlok & Pfrommer
 the same linear problem (with tanh profiles) and show such rates match converged simulations.
 
 Checks (``tests/test_references.py``): the rate converges with N (McNally's profile, k = 4
-pi: 2.8317, 2.8319 at N = 256, 512) and, for thin ramps in the incompressible limit (P =
-1e4), extrapolates to the sharp interface's k Delta U sqrt(rho1 rho2) / (rho1 + rho2) = 5.92
-(Chandrasekhar 1961, §101). The sign of the rate is the instability's; the fastest mode of the
-two layers comes in a pair (2.807 and 2.832: the layers' modes in and out of phase).
+pi: 2.8317, 2.8319 at N = 256, 512), and the incompressible, uniform-density tanh layer gives
+Michalke (1964)'s fastest mode, 0.1897 U0 / delta at k delta = 0.4446, to 2e-5. The fastest
+mode of two layers comes in a pair (2.807 and 2.832 here: the layers' modes in and out of
+phase).
 
 References
 ----------
 McNally, Lyra & Passy (2012), ApJS 201, 18; Berlok & Pfrommer (2019), MNRAS 485, 908;
-Chandrasekhar (1961), Hydrodynamic and Hydromagnetic Stability, §101; Trefethen (2000),
+Michalke (1964), J. Fluid Mech. 19, 543; Drazin & Reid (2004), Hydrodynamic Stability, §31;
+Trefethen (2000),
 Spectral Methods in MATLAB, ch. 3 (the periodic differentiation matrix).
 """
 
