@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import argparse
 import os
-from pathlib import Path
 
 import matplotlib
 
@@ -24,9 +23,9 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from galsph.analysis import profiles  # noqa: E402
-from galsph.scenes import blob, write_scene_ic  # noqa: E402
-# the square figure's run-or-reuse helper (scripts/ is on sys.path when a script runs)
-from square_figure import run  # noqa: E402
+from galsph.scenes import blob  # noqa: E402
+# the square figure's run-or-reuse and IC helpers (scripts/ is on sys.path when a script runs)
+from square_figure import run, scene_ic  # noqa: E402
 
 RUNS = {"density-entropy": ["SPH:scheme:density_entropy"],
         "pressure-entropy": ["SPH:scheme:pressure_entropy"],
@@ -46,10 +45,7 @@ def main(argv=None):
     parser.add_argument("--outdir", default="blob_runs")
     parser.add_argument("-o", "--output", default="blob.png")
     args = parser.parse_args(argv)
-    Path(args.outdir).mkdir(parents=True, exist_ok=True)
-    ic = Path(args.outdir) / f"blob_{args.resolution}.hdf5"
-    if not ic.exists():
-        write_scene_ic(blob, blob.make_ic(resolution=args.resolution), ic)
+    ic = scene_ic(blob, args.outdir, args.resolution)
     time_end = float(args.time_end * blob.kh_time())
     fig, axes = plt.subplots(1 + len(args.runs), 1, figsize=(8, 2.2 + 1.6 * len(args.runs)),
                              gridspec_kw={"height_ratios": [2.2] + [1.6] * len(args.runs)})

@@ -50,6 +50,15 @@ def run(label, overrides, ic, outdir, time_end):
     return out, time.perf_counter() - begin
 
 
+def scene_ic(scene, outdir, resolution):
+    """``OUTDIR/<scene>_<resolution>.hdf5``, written by the scene's ``make_ic`` unless there."""
+    Path(outdir).mkdir(parents=True, exist_ok=True)
+    ic = Path(outdir) / f"{scene.NAME}_{resolution}.hdf5"
+    if not ic.exists():
+        write_scene_ic(scene, scene.make_ic(resolution=resolution), ic)
+    return ic
+
+
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("-n", "--resolution", type=int, default=24)
@@ -60,10 +69,7 @@ def main(argv=None):
     parser.add_argument("--outdir", default="square_runs")
     parser.add_argument("-o", "--output", default="square.png")
     args = parser.parse_args(argv)
-    Path(args.outdir).mkdir(parents=True, exist_ok=True)
-    ic = Path(args.outdir) / f"square_{args.resolution}.hdf5"
-    if not ic.exists():
-        write_scene_ic(square, square.make_ic(resolution=args.resolution), ic)
+    ic = scene_ic(square, args.outdir, args.resolution)
     labels = [label for label in RUNS if args.conduction or "conduction" not in label]
     fig, axes = plt.subplots(2, len(labels), figsize=(4.2 * len(labels), 8), squeeze=False)
     keys = ("pressure_blip", f"pressure_blip_{args.time_end:g}", f"corner_{args.time_end:g}",
