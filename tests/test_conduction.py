@@ -7,7 +7,7 @@ import pytest
 
 from galsph.sph import KERNELS, balsara_factor, compute_density, compute_hydro_forces
 from galsph.tree import build_tree
-from test_sph import _close, clumpy_set, pair_geometry
+from test_sph import _close, _separations, clumpy_set, pair_geometry
 
 GAMMA = 5.0 / 3.0
 BOX = np.array([1.0, 0.8, 0.6])
@@ -84,11 +84,7 @@ def brute_sphenix(x, v, m, h, rho, f, u, pressure, alpha_d, alpha_v, box):
     du = u[:, None] - u[None, :]
     gradient = (f / rho)[:, None] * dw_i + (f / rho)[None, :] * dw_j
     du_dt = np.where(neighbour, m[None, :] * v_d * du * gradient, 0.0).sum(1)
-    r = np.sqrt(((x[:, None, :] - x[None, :, :]) ** 2).sum(-1)) if box is None else None
-    if r is None:
-        d = x[:, None, :] - x[None, :, :]
-        d -= box * np.round(d / box)
-        r = np.sqrt((d ** 2).sum(-1))
+    r = np.sqrt((_separations(x, box) ** 2).sum(-1))
     np.fill_diagonal(r, np.inf)
     laplacian = np.where(neighbour, 2 * m[None, :] * du / rho[None, :] * dw_i / r, 0.0).sum(1)
     alpha_max = np.where(neighbour, alpha_v[None, :], 0.0).max(1)

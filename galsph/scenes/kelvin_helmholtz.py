@@ -97,7 +97,7 @@ DEFAULT_RESOLUTION = 64
 DEFAULT_LAYERS = 8
 KERNEL = "wendland_c4"
 """Against linear theory's M(t) (``compare``'s ``amplitude_error``) Wendland C4 at its 200
-neighbours gives 0.40 and 0.14 at n = 32 and 64, converging; the cubic spline at 48 gives 0.29
+neighbours gives 0.34 and 0.16 at n = 32 and 64, converging; the cubic spline at 48 gives 0.29
 and 0.62, its mode growing ever slower as n grows (docs/validation.md)."""
 TIME_END = 2.0
 DT_MAX = 0.01
@@ -270,24 +270,19 @@ def compare(outdir) -> dict:
         raise FileNotFoundError(f"{outdir}: no snapshot_*.hdf5")
     times = np.array([t for t, _ in found])
     amplitude = np.array([mode_amplitude(profiles.read_gas(path)) for _, path in found])
-    result = {"times": times, "amplitude": amplitude}
+    linear = linear_amplitude(times) if times[0] == 0.0 else np.full(times.size, np.nan)
+    result = {"times": times, "amplitude": amplitude, "amplitude_linear": linear}
     for wanted in AMPLITUDE_TIMES:
         close = np.abs(times - wanted) < 1e-6
         if close.any():
             result[f"amplitude_{wanted:g}"] = float(amplitude[np.argmax(close)])
+            if wanted <= LINEAR_END + 1e-9:
+                result[f"amplitude_linear_{wanted:g}"] = float(linear[np.argmax(close)])
     window = (times >= GROWTH_WINDOW[0] - 1e-9) & (times <= GROWTH_WINDOW[1] + 1e-9)
-    linear = linear_amplitude(times) if times[0] == 0.0 else np.full(times.size, np.nan)
-    result["amplitude_linear"] = linear
-    for wanted in AMPLITUDE_TIMES:
-        close = np.abs(times - wanted) < 1e-6
-        if close.any() and wanted <= LINEAR_END + 1e-9:
-            result[f"amplitude_linear_{wanted:g}"] = float(linear[np.argmax(close)])
-    if np.count_nonzero(window) >= 2:
-        result["growth_rate"] = float(np.polyfit(times[window], np.log(amplitude[window]), 1)[0])
-        result["growth_rate_linear"] = float(np.polyfit(times[window], np.log(linear[window]),
-                                                        1)[0])
-    else:
-        result["growth_rate"] = result["growth_rate_linear"] = float("nan")
+    for key, values in (("growth_rate", amplitude), ("growth_rate_linear", linear)):
+        # the slope of ln M over the window
+        result[key] = (float(np.polyfit(times[window], np.log(values[window]), 1)[0])
+                       if np.count_nonzero(window) >= 2 else float("nan"))
     result["growth_rate_error"] = abs(result["growth_rate"] / result["growth_rate_linear"] - 1.0)
     compared = (times > 0.0) & (times <= AMPLITUDE_WINDOW_END + 1e-9)
     result["amplitude_error"] = (float(np.sqrt(np.mean(np.log(amplitude[compared]

@@ -544,11 +544,12 @@ def compute_hydro_forces(tree, positions, velocities, masses, smoothing_length, 
     acceleration = np.zeros((m, 3))
     entropy_rate = np.zeros(m)
     max_signal_velocity = np.zeros(m)
-    laplacian = np.zeros(m) if sphenix else np.zeros(0)
-    alpha_v_max = np.zeros(m) if sphenix else np.zeros(0)
+    # SPHENIX's outputs (empty arrays for numba otherwise; the result carries None then)
+    laplacian = np.zeros(m if sphenix else 0)
+    alpha_v_max = np.zeros(m if sphenix else 0)
+    switch_inputs = (laplacian, alpha_v_max) if sphenix else (None, None)
     if m == 0:
-        return HydroResult(acceleration, entropy_rate, max_signal_velocity, 0,
-                           laplacian if sphenix else None, alpha_v_max if sphenix else None)
+        return HydroResult(acceleration, entropy_rate, max_signal_velocity, 0, *switch_inputs)
     order = tree.order
     h = fields["smoothing_length"]
     weight_rows = None
@@ -588,4 +589,4 @@ def compute_hydro_forces(tree, positions, velocities, masses, smoothing_length, 
         entropy_rate *= (fields["density"][active] / fields["weighted_density"][active]) \
             ** (gamma - 1.0)
     return HydroResult(acceleration, entropy_rate, max_signal_velocity, int(pair_count),
-                       laplacian if sphenix else None, alpha_v_max if sphenix else None)
+                       *switch_inputs)

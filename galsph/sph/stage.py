@@ -67,8 +67,8 @@ pass's Laplacian.
 Parameters read: ``SPH: scheme`` (through the physics switch), ``conduction,
 diffusion_alpha, diffusion_beta, diffusion_alpha_min, diffusion_alpha_max, kernel,
 neighbours, CFL_condition, viscosity_alpha, viscosity_switch, viscosity_alpha_max,
-viscosity_alpha_min, viscosity_length, h_tolerance, h_min, h_max, gamma, initial_temperature, minimal_temperature, H_mass_fraction,
-H_ionization_temperature``.
+viscosity_alpha_min, viscosity_length, h_tolerance, h_min, h_max, gamma, initial_temperature,
+minimal_temperature, H_mass_fraction, H_ionization_temperature``.
 """
 
 from __future__ import annotations
@@ -78,8 +78,8 @@ from typing import NamedTuple
 import numpy as np
 
 from galsph.errors import RunError
-from galsph.sph.conduction import update_diffusion_alpha
 from galsph.integrate.kdk import kick_scalar
+from galsph.sph.conduction import update_diffusion_alpha
 from galsph.sph.density import compute_density
 from galsph.sph.forces import balsara_factor, compute_hydro_forces
 from galsph.sph.kernels import kernel_by_name
@@ -233,6 +233,11 @@ class HydroStage(Stage):
         """The density of the thermodynamics: rho, or rho_bar in pressure-entropy SPH."""
         return particles.WeightedDensity if self.pressure_entropy else particles.Density
 
+    def entropy_weights(self, entropy):
+        """Pressure-entropy SPH's weights a = A^(1/gamma) of all gas (None in density-entropy
+        SPH), computed once per step for both passes."""
+        return entropy ** (1.0 / self.gamma) if self.pressure_entropy else None
+
     def internal_energy(self, particles):
         """u = A rho^(gamma - 1) / (gamma - 1) of every gas particle, rho the scheme's
         (:meth:`thermal_density`; comoving runs: u' from rho')."""
@@ -322,7 +327,8 @@ class HydroStage(Stage):
         if active_gas.size == 0:
             return
         div_old = particles.VelocityDivergence[active_gas].copy()
-        since_force = time - particles.DensityTime[active_gas]
+        # SPHENIX's alpha_D advances over the time since the particle's last force pass
+        since_force = time - particles.DensityTime[active_gas] if self.sphenix else None
         entropy = self._entropy
         if self._entropy_pending:
             # the IC gave u: A from it with the start-up's density pass (module docstring)
@@ -334,10 +340,9 @@ class HydroStage(Stage):
                 self.entropy_from_energy(particles, tree, active_gas, timers)
             self.apply_entropy_floor(particles, np.arange(particles.n_gas))
             entropy = particles.Entropy
-            weights = entropy ** (1.0 / self.gamma) if self.pressure_entropy else None
+            weights = self.entropy_weights(entropy)
         else:
-            # the entropy weights a = A^(1/gamma), once per step for both passes
-            weights = entropy ** (1.0 / self.gamma) if self.pressure_entropy else None
+            weights = self.entropy_weights(entropy)
             self.compute_density(particles, tree, active_gas, timers, weights)
         # P' and c' in a comoving run (primed variables; module docstring)
         density = self.thermal_density(particles)
