@@ -199,6 +199,86 @@ def test_active_subset_matches_full_computation(plummer):
     assert np.sqrt(np.mean(relative_errors(acc, acc_direct) ** 2)) <= 1e-3  # measured 5.5e-4
 
 
+def _group_list(tree, lo, hi, theta=0.6):
+    """The tree walk's interaction list of tree positions lo .. hi - 1 (as one group)."""
+    from galsph.gravity import tree as tree_module
+    records, links = tree_module._pack_nodes(tree)
+    box = tree.positions[lo:hi]
+    b0, b1 = box.min(axis=0), box.max(axis=0)
+    pbuf, nbuf = np.empty((5, 8192)), np.empty((11, 8192))
+    support = SPLINE_SUPPORT_FACTOR * tree.softening[lo:hi].max()
+    n_p, n_n, n_far, d2_min = tree_module._interaction_list(
+        records, links, tree.positions, tree.masses, tree.softening, *b0, *b1, support,
+        np.inf, 0, theta ** 2, 1.0, pbuf, nbuf, 1.0, 0.0, None)
+    reach = np.abs(0.5 * (b0 + b1) - tree.center[0]) + tree.half_width[0]
+    return nbuf, n_n, 0.5 * (b0 + b1), d2_min, float(np.sum(reach ** 2))
+
+
+def test_float32_node_sums_agree_with_float64(plummer):
+    from galsph.gravity.tree import _node_sum, _node_sum32, _scaled_nodes
+    tree = plummer[4]
+    worst_acc = worst_phi = 0.0
+    for lo in range(0, N_PLUMMER, 500):
+        nbuf, n_n, centre, d2_min, r2_max = _group_list(tree, lo, lo + 20)
+        nbuf32 = np.empty((10, n_n), dtype=np.float32)
+        length = _scaled_nodes(nbuf, n_n, *centre, d2_min, r2_max, tree.mass[0], nbuf32)
+        assert length > 0  # a Plummer sphere is well inside the float32 range
+        for k in range(lo, lo + 20):
+            exact = np.array(_node_sum(*tree.positions[k], nbuf, n_n))
+            scaled = np.array(_node_sum32(*((tree.positions[k] - centre) / length), nbuf32, n_n),
+                              dtype=np.float64)
+            acc = scaled[:3] * tree.mass[0] / length ** 2
+            phi = scaled[3] * tree.mass[0] / length
+            worst_acc = max(worst_acc, np.linalg.norm(acc - exact[:3]) / np.linalg.norm(exact[:3]))
+            worst_phi = max(worst_phi, abs(phi / exact[3] - 1))
+    # measured 3.7e-7 and 3.5e-7 (400 targets): float32 round-off over ~10^3 terms, three
+    # orders below the tree's own error (RMS 5.7e-4 at theta 0.6)
+    assert worst_acc < 1e-6 and worst_phi < 1e-6
+
+
+def test_float32_node_sums_refuse_what_float32_cannot_hold():
+    from galsph.gravity.tree import FLOAT32_RANGE, _scaled_nodes
+    nbuf = np.zeros((11, 4))
+    nbuf[:4] = 1.0
+    nbuf32 = np.empty((10, 4), dtype=np.float32)
+    assert _scaled_nodes(nbuf, 0, 0.0, 0.0, 0.0, 1.0, 1.0, 1.0, nbuf32) == 0.0  # empty list
+    assert _scaled_nodes(nbuf, 4, 0.0, 0.0, 0.0, 1.0, 0.99 * FLOAT32_RANGE ** 2, 1.0,
+                         nbuf32) > 0.0
+    assert _scaled_nodes(nbuf, 4, 0.0, 0.0, 0.0, 1.0, 1.01 * FLOAT32_RANGE ** 2, 1.0,
+                         nbuf32) == 0.0
+    assert _scaled_nodes(nbuf, 4, 0.0, 0.0, 0.0, 0.0, 1.0, 1.0, nbuf32) == 0.0
+
+
+def test_float32_node_sums_flush_quadrupole_residues():
+    from galsph.gravity.tree import _scaled_nodes
+    nbuf = np.zeros((11, 2))
+    nbuf[0] = (3.0, 0.0)
+    nbuf[1] = (0.0, 4.0)
+    nbuf[3] = 1.0
+    nbuf[4] = (1e-45, 0.5)   # a round-off residue, and a real component
+    nbuf32 = np.empty((10, 2), dtype=np.float32)
+    length = _scaled_nodes(nbuf, 2, 0.0, 0.0, 0.0, 1.0, 1.0, 1.0, nbuf32)
+    assert length == 1.0
+    assert nbuf32[4, 0] == 0.0  # would be a denormal float32 (1.4e-45)
+    assert nbuf32[4, 1] == np.float32(0.5)
+
+
+def test_tiny_cluster_in_a_huge_system_without_softening():
+    # a cluster of size 1e-9 at the centre of particles out to 1e4 with zero softening: the
+    # cluster's lists span more than float32 can hold and take the float64 sums
+    rng = np.random.default_rng(3)
+    cluster = 1e-9 * rng.normal(size=(64, 3))
+    halo = rng.normal(size=(3000, 3)) * np.exp(rng.uniform(0, np.log(1e4), 3000))[:, None]
+    positions = np.vstack([cluster, halo])
+    masses = np.ones(positions.shape[0])
+    acc = accelerations(positions, masses, 0.0)
+    acc_direct, _ = direct_gravity(positions, masses, 0.0, 1.0)
+    errors = relative_errors(acc, acc_direct)
+    assert np.all(np.isfinite(acc))
+    assert np.sqrt(np.mean(errors ** 2)) < 8e-4  # measured 2.6e-4 (theta 0.6)
+    assert errors[:64].max() < 1e-12  # measured 9e-16: the cluster's own pairs dominate
+
+
 def test_functional_api_matches_direct_and_tree(plummer):
     positions, masses, acc_direct, pot_direct, _ = plummer
     small = slice(0, 500)
@@ -216,13 +296,15 @@ def test_functional_api_matches_direct_and_tree(plummer):
 
 
 def test_two_particles_exact():
-    # beyond the softening the pair force is exactly Newtonian (measured error 0; the
-    # tolerances are round-off floors)
+    # beyond the softening the pair force is exactly Newtonian: by direct summation to
+    # float64 round-off (measured error 0), by the tree to float32's (its sums are float32:
+    # measured 1.5e-7 in the force, 6.7e-8 in the potential; float32 resolves 6e-8)
     positions = np.array([[0.0, 0.0, 0.0], [2.0, 0.0, 0.0]])
-    acc = accelerations(positions, [1.0, 3.0], 0.1, G=2.0)
-    np.testing.assert_allclose(acc, [[1.5, 0, 0], [-0.5, 0, 0]], rtol=1e-12)
-    pot = potentials(positions, [1.0, 3.0], 0.1, G=2.0)
-    np.testing.assert_allclose(pot, [-3.0, -1.0], rtol=1e-12)
+    for method, rtol in (("direct", 1e-12), ("tree", 1e-6)):
+        acc = accelerations(positions, [1.0, 3.0], 0.1, G=2.0, method=method)
+        np.testing.assert_allclose(acc, [[1.5, 0, 0], [-0.5, 0, 0]], rtol=rtol)
+        pot = potentials(positions, [1.0, 3.0], 0.1, G=2.0, method=method)
+        np.testing.assert_allclose(pot, [-3.0, -1.0], rtol=rtol)
 
 
 def test_potential_energy_counts_each_pair_once():

@@ -33,6 +33,18 @@ Because d is measured to the group's box rather than to each target, every targe
 node at an opening angle no larger than the one tested: group walks are at least as accurate
 as per-particle walks at the same theta.
 
+Precision (isolated walk): the lists are built in float64, then each group's list is
+rescaled (relative to the group's centre, in units of a length L and of the root's mass) and
+summed in float32, eight entries per AVX2 instruction instead of four: node sums 2.2x and
+softened particle sums (branch-free there) ~2.5x faster per interaction, the whole gravity
+step 1.6x at N = 1e6 (docs/performance.md). Each target's sums are converted back and added in
+float64. The change of the forces against the float64 sums (Plummer 2e5, theta 0.6): RMS
+1.8e-7, largest 8.3e-6 of |a|, potentials 1.5e-7, the potential energy 3e-8 (float32's
+approximate reciprocal square root) -- against the tree's own RMS error of 5e-4. A group whose
+list float32 cannot hold safely takes the float64 sums: nodes spanning more than
+:data:`FLOAT32_RANGE` in distance, softening below 1 / :data:`FLOAT32_SOFTENED` of the near
+region (close unsoftened encounters). TreePM's short range stays float64.
+
 Multipoles: monopole plus traceless quadrupole about the centre of mass,
 
     phi(r) = -G M / r - G (r . Q . r) / (2 r^5),
@@ -167,6 +179,107 @@ def _particle_sum(xi, yi, zi, hi, pbuf, n_p):
 
 
 @njit(cache=True, fastmath=True, error_model="numpy")
+def _scaled_particles(pbuf, n_p, gcx, gcy, gcz, half_diagonal, h_group, mass, pbuf32):
+    """The particle list in float32 for :func:`_particle_sum32`: relative to the group's
+    centre, in units of L = the group's half diagonal plus the largest support (so every
+    entry and target lies within L of the centre) and of ``mass``. Returns L, or 0 when some
+    support of the list (which holds the group's own particles) is below
+    L / :data:`FLOAT32_SOFTENED` (the caller sums in float64)."""
+    if n_p == 0:
+        return 0.0
+    h_min = pbuf[4, 0]
+    h_max = h_group
+    for j in range(n_p):
+        h_min = min(h_min, pbuf[4, j])
+        h_max = max(h_max, pbuf[4, j])
+    length = half_diagonal + h_max
+    if not (mass > 0.0 and h_min * FLOAT32_SOFTENED >= length):
+        return 0.0
+    inv_l = 1.0 / length
+    _scale_row(pbuf[0], pbuf32[0], n_p, gcx, inv_l)
+    _scale_row(pbuf[1], pbuf32[1], n_p, gcy, inv_l)
+    _scale_row(pbuf[2], pbuf32[2], n_p, gcz, inv_l)
+    _scale_row(pbuf[3], pbuf32[3], n_p, 0.0, 1.0 / mass)
+    _scale_row(pbuf[4], pbuf32[4], n_p, 0.0, inv_l)
+    return length
+
+
+@njit(cache=True, fastmath=True, error_model="numpy")
+def _particle_sum32(xi, yi, zi, hi, mi, pbuf32, n_p):
+    """:func:`_particle_sum` in float32 and without branches (every pair evaluates the
+    spline's two pieces and the Newtonian form and keeps the one its u = r / h selects, so
+    the loop vectorises), on the list of :func:`_scaled_particles` at the scaled target;
+    returns float32 sums in those units. Pairs at r = 0 (the target itself, of scaled mass
+    ``mi``, and any coincident particle) are summed apart and only used when there is more
+    than one (the target's own m_i phi(0, h_i) then removed from that sum): removed from the
+    total, the self term (often larger than the rest) would leave float32's rounding of it
+    (measured 5e-6 of a pair's potential)."""
+    x = np.float32(xi)
+    y = np.float32(yi)
+    z = np.float32(zi)
+    h_i = np.float32(hi)
+    ax = np.float32(0.0)
+    ay = np.float32(0.0)
+    az = np.float32(0.0)
+    phi = np.float32(0.0)
+    px = pbuf32[0]
+    py = pbuf32[1]
+    pz = pbuf32[2]
+    pm = pbuf32[3]
+    ph = pbuf32[4]
+    one = np.float32(1.0)
+    half = np.float32(0.5)
+    zero = np.float32(0.0)
+    coincident = np.float32(0.0)
+    n_apart = np.float32(0.0)
+    for j in range(n_p):
+        dx = x - px[j]
+        dy = y - py[j]
+        dz = z - pz[j]
+        r2 = dx * dx + dy * dy + dz * dz
+        r = np.sqrt(r2)
+        h = max(h_i, ph[j])
+        inv_h = one / h
+        u = r * inv_h
+        # the spline's pieces (softening.py, in Horner form), each finite for every u
+        u2 = u * u
+        f_in = np.float32(10.666666666666667) + u2 * (np.float32(32.0) * u
+                                                    - np.float32(38.4))
+        p_in = np.float32(-2.8) + u2 * (np.float32(5.333333333333333)
+                                        + u2 * (np.float32(6.4) * u - np.float32(9.6)))
+        v = max(u, half)
+        inv_v = one / v
+        f_out = (np.float32(21.333333333333333)
+                 + v * (np.float32(-48.0) + v * (np.float32(38.4)
+                                                 - np.float32(10.666666666666667) * v))
+                 - np.float32(0.066666666666666667) * inv_v * inv_v * inv_v)
+        p_out = (np.float32(-3.2) + np.float32(0.066666666666666667) * inv_v
+                 + v * v * (np.float32(10.666666666666667)
+                            + v * (np.float32(-16.0) + v * (np.float32(9.6)
+                                                            - np.float32(2.1333333333333333) * v))))
+        inv_u = one / max(u, one)
+        f_newton = inv_u * inv_u * inv_u
+        p_newton = -inv_u
+        f = f_in if u < half else (f_out if u < one else f_newton)
+        p = p_in if u < half else (p_out if u < one else p_newton)
+        inv_h2 = inv_h * inv_h
+        mf = pm[j] * f * inv_h2 * inv_h
+        ax -= mf * dx
+        ay -= mf * dy
+        az -= mf * dz
+        weight = pm[j] * inv_h
+        apart = r2 == zero
+        phi += (zero if apart else weight) * p
+        coincident += weight if apart else zero
+        n_apart += one if apart else zero
+    if n_apart > np.float32(1.5):
+        # particles coincident with the target: phi(0, h) = -2.8 / h (softening.py) each,
+        # the target's own mi / h_i removed (to float32 rounding: rare, so not worth more)
+        phi += np.float32(-2.8) * (coincident - np.float32(mi) * (one / h_i))
+    return ax, ay, az, phi
+
+
+@njit(cache=True, fastmath=True, error_model="numpy")
 def _node_sum(xi, yi, zi, nbuf, n_n):
     """Monopole + quadrupole sum over the node part of an interaction list (per unit G).
 
@@ -203,6 +316,116 @@ def _node_sum(xi, yi, zi, nbuf, n_n):
         ay += radial * ry + qry * inv_r5
         az += radial * rz + qrz * inv_r5
         phi -= cm[j] * inv_r + 0.5 * rqr * inv_r5
+    return ax, ay, az, phi
+
+
+#: Largest ratio of a list's farthest node distance (from the group's centre) to its nearest
+#: (from the group's box) for which the float32 node sum is used: with the scale L their
+#: geometric mean, every r / L of the sum lies in [1e-5, 1e5], so the powers up to r^-7 it
+#: forms stay far inside float32's range (1.2e-38 .. 3.4e38); wider lists (a tiny group deep
+#: in a huge system, or zero softening) take the float64 sum.
+FLOAT32_RANGE = 1e10
+#: The float32 particle sum is used when every support of the list and of the group is at
+#: least L / FLOAT32_SOFTENED (L the near region's size): a pair is then never closer than
+#: ~1e-2 L unless it is softened, where the force is smooth in r, so float32 positions
+#: (relative error 6e-8 of L) move a pair's force by at most ~1e-5 of the largest
+#: softened force; unsoftened or barely softened close encounters take the float64 sum.
+FLOAT32_SOFTENED = 100.0
+
+
+@njit(cache=True, fastmath=True, error_model="numpy")
+def _scaled_nodes(nbuf, n_n, gcx, gcy, gcz, d2_min, r2_max, mass, nbuf32):
+    """The node list in float32 for :func:`_node_sum32`: relative to the group's centre, in
+    units of L (length; the geometric mean of the list's nearest distance to the group's box,
+    ``sqrt(d2_min)``, and a bound on its farthest from the centre, ``sqrt(r2_max)``) and of
+    ``mass``. Returns L, or 0 when those distances span more than :data:`FLOAT32_RANGE` (the
+    caller sums in float64)."""
+    if n_n == 0:
+        return 0.0
+    if not (d2_min > 0.0 and r2_max < FLOAT32_RANGE * FLOAT32_RANGE * d2_min and mass > 0.0):
+        return 0.0
+    length = np.sqrt(np.sqrt(d2_min * r2_max))
+    inv_l = 1.0 / length
+    inv_m = 1.0 / mass
+    # one loop per row (vectorised); row 3 holds the quadrupole rows' floor until the end
+    _scale_row(nbuf[0], nbuf32[0], n_n, gcx, inv_l)
+    _scale_row(nbuf[1], nbuf32[1], n_n, gcy, inv_l)
+    _scale_row(nbuf[2], nbuf32[2], n_n, gcz, inv_l)
+    floor = nbuf32[3]
+    for j in range(n_n):
+        x = nbuf32[0, j]
+        y = nbuf32[1, j]
+        z = nbuf32[2, j]
+        floor[j] = np.float32(1e-7 * inv_m * nbuf[3, j]) * (x * x + y * y + z * z)
+    # Quadrupole components below 1e-7 of m r^2 (r from the group's centre, within a factor
+    # FLOAT32_RANGE of the distance to every target) change the node's force by less than
+    # float32 resolves: set to 0, so that round-off residues (1e-40 and less) do not become
+    # denormal floats, which cost x86 ~100 cycles per operation (measured: 2x slower sums).
+    for c in range(4, 10):
+        _scale_row_floor(nbuf[c], nbuf32[c], floor, n_n, inv_m * inv_l * inv_l)
+    _scale_row(nbuf[3], nbuf32[3], n_n, 0.0, inv_m)
+    return length
+
+
+@njit(cache=True, fastmath=True, error_model="numpy")
+def _scale_row(source, out, n, shift, factor):
+    """``out[:n] = float32((source[:n] - shift) * factor)``."""
+    for j in range(n):
+        out[j] = np.float32((source[j] - shift) * factor)
+
+
+@njit(cache=True, fastmath=True, error_model="numpy")
+def _scale_row_floor(source, out, floor, n, factor):
+    """``out[:n] = float32(source[:n] * factor)``, 0 where its magnitude is below ``floor``."""
+    zero = np.float32(0.0)
+    for j in range(n):
+        q = np.float32(source[j] * factor)
+        out[j] = q if abs(q) >= floor[j] else zero
+
+
+@njit(cache=True, fastmath=True, error_model="numpy")
+def _node_sum32(xi, yi, zi, nbuf32, n_n):
+    """:func:`_node_sum` in float32 (8 nodes per AVX2 instruction instead of 4), on the list
+    of :func:`_scaled_nodes` at the scaled target (xi, yi, zi); returns float32 sums in those
+    units. The quadrupole's r^-7 is formed as (r.Q.r / r^2) / r^5 so no partial product
+    leaves the range that :data:`FLOAT32_RANGE` guarantees."""
+    one = np.float32(1.0)
+    half = np.float32(0.5)
+    two_and_half = np.float32(2.5)
+    x = np.float32(xi)
+    y = np.float32(yi)
+    z = np.float32(zi)
+    ax = np.float32(0.0)
+    ay = np.float32(0.0)
+    az = np.float32(0.0)
+    phi = np.float32(0.0)
+    cx = nbuf32[0]
+    cy = nbuf32[1]
+    cz = nbuf32[2]
+    cm = nbuf32[3]
+    qxx = nbuf32[4]
+    qyy = nbuf32[5]
+    qzz = nbuf32[6]
+    qxy = nbuf32[7]
+    qxz = nbuf32[8]
+    qyz = nbuf32[9]
+    for j in range(n_n):
+        rx = x - cx[j]
+        ry = y - cy[j]
+        rz = z - cz[j]
+        inv_r2 = one / (rx * rx + ry * ry + rz * rz)
+        inv_r = np.sqrt(inv_r2)
+        inv_r3 = inv_r * inv_r2
+        inv_r5 = inv_r3 * inv_r2
+        qrx = qxx[j] * rx + qxy[j] * ry + qxz[j] * rz
+        qry = qxy[j] * rx + qyy[j] * ry + qyz[j] * rz
+        qrz = qxz[j] * rx + qyz[j] * ry + qzz[j] * rz
+        rqr = rx * qrx + ry * qry + rz * qrz
+        radial = -cm[j] * inv_r3 - two_and_half * (rqr * inv_r2) * inv_r5
+        ax += radial * rx + qrx * inv_r5
+        ay += radial * ry + qry * inv_r5
+        az += radial * rz + qrz * inv_r5
+        phi -= cm[j] * inv_r + half * rqr * inv_r5
     return ax, ay, az, phi
 
 
@@ -258,8 +481,9 @@ def _interaction_list(records, links, positions, masses, softening, bx0, by0, bz
     (rows com x, y, z, M, Q, and with ``boxes`` the trace T); particles of opened leaves
     that are beyond the softening support of every target are unsoftened and go to ``nbuf``
     as point masses (Q = 0, T = 0).
-    Returns ``(n_p, n_n, n_far)`` (``n_far`` of the ``n_n`` are such particles), or
-    ``(-1, -1, 0)`` if a buffer is full (the
+    Returns ``(n_p, n_n, n_far, d2_min)`` (``n_far`` of the ``n_n`` are such particles;
+    ``d2_min`` the smallest squared distance of a ``nbuf`` entry to the group's box), or
+    ``(-1, -1, 0, 0)`` if a buffer is full (the
     caller grows it and walks again: reassigning arrays inside this loop would cost numba
     reference counting on every node, measured 3x slower walks).
 
@@ -274,6 +498,7 @@ def _interaction_list(records, links, positions, masses, softening, bx0, by0, bz
     and gives the same bits as before it existed (measured: cached runs bit-identical)."""
     cap_p = pbuf.shape[1]
     cap_n = nbuf.shape[1]
+    d2_min = np.inf
     n_p = 0
     n_n = 0
     n_far = 0
@@ -331,9 +556,9 @@ def _interaction_list(records, links, positions, masses, softening, bx0, by0, bz
                 k0 = links[node, _FIRST]
                 c = links[node, _COUNT]
                 if n_p + c > cap_p:
-                    return -1, -1, n_far
+                    return -1, -1, n_far, 0.0
                 if n_n + c > cap_n:
-                    return -1, -1, n_far
+                    return -1, -1, n_far, 0.0
                 for k in range(k0, k0 + c):
                     x = positions[k, 0]
                     y = positions[k, 1]
@@ -364,6 +589,7 @@ def _interaction_list(records, links, positions, masses, softening, bx0, by0, bz
                             nbuf[10, n_n] = 0.0
                         n_n += 1
                         n_far += 1
+                        d2_min = min(d2_min, d2)
                     else:
                         pbuf[0, n_p] = x
                         pbuf[1, n_p] = y
@@ -376,7 +602,7 @@ def _interaction_list(records, links, positions, masses, softening, bx0, by0, bz
                 node = node + 1
         else:
             if n_n >= cap_n:
-                return -1, -1, n_far
+                return -1, -1, n_far, 0.0
             for c in range(4):
                 nbuf[c, n_n] = records[node, _COM + c]
             for c in range(6):
@@ -384,8 +610,9 @@ def _interaction_list(records, links, positions, masses, softening, bx0, by0, bz
             if boxes is not None:
                 nbuf[10, n_n] = boxes[node, BOX_TRACE]
             n_n += 1
+            d2_min = min(d2_min, d2)
             node = links[node, _NEXT]
-    return n_p, n_n, n_far
+    return n_p, n_n, n_far, d2_min
 
 
 @njit(cache=True, parallel=True)
@@ -404,6 +631,11 @@ def _walk_groups(tree, records, links, group_first, group_count, active_slot, ac
     softening = tree.softening
     n_groups = group_first.shape[0]
     theta2 = theta * theta
+    root_x = tree.center[0, 0]
+    root_y = tree.center[0, 1]
+    root_z = tree.center[0, 2]
+    root_reach = tree.half_width[0]
+    scale_m = tree.mass[0]
     cut2 = r_cut * r_cut
     inv_two_rs = 0.5 / r_s
     particle_counts = np.zeros(n_chunks, dtype=np.int64)
@@ -411,6 +643,8 @@ def _walk_groups(tree, records, links, group_first, group_count, active_slot, ac
     for chunk in prange(n_chunks):
         pbuf = np.empty((5, 1024))
         nbuf = np.empty((11, 512))
+        nbuf32 = np.empty((10, 512), dtype=np.float32)
+        pbuf32 = np.empty((5, 1024), dtype=np.float32)
         n_particle_interactions = 0
         n_node_interactions = 0
         for g in range(chunk * n_groups // n_chunks, (chunk + 1) * n_groups // n_chunks):
@@ -440,7 +674,7 @@ def _walk_groups(tree, records, links, group_first, group_count, active_slot, ac
                     n_targets += 1
                     a_min = min(a_min, acc_old_tree[k])
             while True:
-                n_p, n_n, n_far = _interaction_list(
+                n_p, n_n, n_far, d2_min = _interaction_list(
                     records, links, positions, masses, softening, bx0, by0, bz0, bx1, by1,
                     bz1, h_group, alpha * a_min, criterion, theta2, G, pbuf, nbuf, box_size,
                     cut2, boxes)
@@ -448,6 +682,26 @@ def _walk_groups(tree, records, links, group_first, group_count, active_slot, ac
                     break
                 pbuf = _grow(pbuf, 2 * pbuf.shape[1])
                 nbuf = _grow(nbuf, 2 * nbuf.shape[1])
+            gcx = 0.5 * (bx0 + bx1)
+            gcy = 0.5 * (by0 + by1)
+            gcz = 0.5 * (bz0 + bz1)
+            length = 0.0
+            length_p = 0.0
+            if boxes is None:
+                if pbuf32.shape[1] < n_p:
+                    pbuf32 = np.empty((5, pbuf.shape[1]), dtype=np.float32)
+                half_diagonal = 0.5 * np.sqrt((bx1 - bx0) ** 2 + (by1 - by0) ** 2
+                                              + (bz1 - bz0) ** 2)
+                length_p = _scaled_particles(pbuf, n_p, gcx, gcy, gcz, half_diagonal, h_group,
+                                             scale_m, pbuf32)
+                if nbuf32.shape[1] < n_n:
+                    nbuf32 = np.empty((10, nbuf.shape[1]), dtype=np.float32)
+                # every node lies in the root cell: a bound on the list's farthest distance
+                ux = abs(gcx - root_x) + root_reach
+                uy = abs(gcy - root_y) + root_reach
+                uz = abs(gcz - root_z) + root_reach
+                length = _scaled_nodes(nbuf, n_n, gcx, gcy, gcz, d2_min,
+                                       ux * ux + uy * uy + uz * uz, scale_m, nbuf32)
             n_particle_interactions += n_targets * (n_p + n_far - 1)
             n_node_interactions += n_targets * (n_n - n_far)
             # Evaluate the shared list for each active target of the group.
@@ -464,16 +718,42 @@ def _walk_groups(tree, records, links, group_first, group_count, active_slot, ac
                         xi, yi, zi, hi_k, pbuf, n_p, box_size, inv_two_rs, cut2, table)
                     nax, nay, naz, nphi = truncated_node_sum(
                         xi, yi, zi, nbuf, n_n, box_size, inv_two_rs, cut2, table)
+                    # the target itself is in the list (its leaf is always opened); it adds
+                    # no force and the potential m_i phi(0, h_i) (erfc(0) = 1), removed here
+                    pphi -= masses[k] * softened_potential(0.0, hi_k)
                 else:
-                    pax, pay, paz, pphi = _particle_sum(xi, yi, zi, hi_k, pbuf, n_p)
-                    nax, nay, naz, nphi = _node_sum(xi, yi, zi, nbuf, n_n)
-                # The target itself is in the particle list (its leaf is always opened); it
-                # adds no force and the potential m_i phi(0, h_i) (erfc(0) = 1), removed here.
-                self_phi = masses[k] * softened_potential(0.0, hi_k)
+                    if length_p > 0.0:
+                        inv_l = 1.0 / length_p
+                        sax, say, saz, sphi = _particle_sum32((xi - gcx) * inv_l,
+                                                              (yi - gcy) * inv_l,
+                                                              (zi - gcz) * inv_l, hi_k * inv_l,
+                                                              masses[k] / scale_m, pbuf32, n_p)
+                        force_unit = scale_m * inv_l * inv_l
+                        pax = force_unit * np.float64(sax)
+                        pay = force_unit * np.float64(say)
+                        paz = force_unit * np.float64(saz)
+                        pphi = scale_m * inv_l * np.float64(sphi)
+                    else:
+                        pax, pay, paz, pphi = _particle_sum(xi, yi, zi, hi_k, pbuf, n_p)
+                        # the target itself is in the list (its leaf is always opened); it
+                        # adds no force and the potential m_i phi(0, h_i), removed here
+                        pphi -= masses[k] * softened_potential(0.0, hi_k)
+                    if length > 0.0:
+                        inv_l = 1.0 / length
+                        sax, say, saz, sphi = _node_sum32((xi - gcx) * inv_l,
+                                                          (yi - gcy) * inv_l,
+                                                          (zi - gcz) * inv_l, nbuf32, n_n)
+                        force_unit = scale_m * inv_l * inv_l
+                        nax = force_unit * np.float64(sax)
+                        nay = force_unit * np.float64(say)
+                        naz = force_unit * np.float64(saz)
+                        nphi = scale_m * inv_l * np.float64(sphi)
+                    else:
+                        nax, nay, naz, nphi = _node_sum(xi, yi, zi, nbuf, n_n)
                 acc[slot, 0] = G * (pax + nax)
                 acc[slot, 1] = G * (pay + nay)
                 acc[slot, 2] = G * (paz + naz)
-                pot[slot] = G * (pphi + nphi - self_phi)
+                pot[slot] = G * (pphi + nphi)
         particle_counts[chunk] = n_particle_interactions
         node_counts[chunk] = n_node_interactions
     return particle_counts.sum(), node_counts.sum()
