@@ -79,3 +79,18 @@ def test_nbody_run_never_calls_sph_and_builds_no_gas_fields(tmp_path, monkeypatc
     assert [stage.name for stage in sim.stages] == ["gravity"]
     assert sim.particles.gas_field_names == () and not hasattr(sim.particles, "Density")
     assert "sph" not in " ".join(sim.timers.seconds)
+
+
+@pytest.mark.parametrize("bad, positive", [(np.nan, False), (np.inf, False), (-np.inf, False),
+                                           (0.0, True), (-1.0, True)])
+def test_fast_guard_pass_finds_every_kind_of_bad_value(bad, positive):
+    from galsph.integrate.guards import _all_good, _bad_rows
+    values = np.ones((1001, 3))
+    assert _all_good(values, positive, 8)
+    values[777, 1] = bad
+    # the fast pass sees it, and the exact pass then names the row
+    assert not _all_good(values, positive, 8)
+    assert _bad_rows(values, positive, 8) == (777, 1)
+    if not positive:
+        values[777, 1] = 0.0  # zero is fine where only finiteness is asked
+        assert _all_good(values, positive, 8)

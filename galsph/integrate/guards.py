@@ -31,6 +31,43 @@ POSITIVE_GAS_FIELDS = ("Entropy", "Density", "SmoothingLength")
 
 
 @njit(cache=True, parallel=True)
+def _all_good(values, positive, n_chunks):
+    """Whether every entry of ``values`` ((n, k) float) is finite (and, with ``positive``,
+    > 0): the guard's fast path, branch-free so it vectorises (v * 0 is NaN exactly for a
+    non-finite v; a NaN also fails ``min > 0``), ~10x faster than :func:`_bad_rows`, which
+    runs only when this finds a bad entry."""
+    flat = values.reshape(-1)
+    n = flat.shape[0]
+    sums = np.zeros(n_chunks)
+    smallest = np.full(n_chunks, np.inf)
+    for chunk in prange(n_chunks):
+        total = 0.0
+        low = np.inf
+        for i in range(chunk * n // n_chunks, (chunk + 1) * n // n_chunks):
+            v = flat[i]
+            total += v * 0.0
+            low = min(low, v)
+        sums[chunk] = total
+        smallest[chunk] = low
+    for chunk in range(n_chunks):
+        if not sums[chunk] == 0.0:
+            return False
+        if positive and not smallest[chunk] > 0.0:
+            return False
+    return True
+
+
+@njit(cache=True, parallel=True)
+def _rows_of(values, index):
+    """``values[index]`` for an (n, k) array (the active particles' accelerations)."""
+    out = np.empty((index.shape[0], values.shape[1]))
+    for a in prange(index.shape[0]):
+        for k in range(values.shape[1]):
+            out[a, k] = values[index[a], k]
+    return out
+
+
+@njit(cache=True, parallel=True)
 def _bad_rows(values, positive, n_chunks):
     """(first row index, number of rows) of ``values`` ((n, k) float) with a non-finite entry,
     or (with ``positive``) an entry that is not > 0; (-1, 0) when all are good. One parallel
@@ -65,7 +102,8 @@ def check_state(particles, active, step: int, time: float, forces_only: bool = F
     ``forces_only``: just the active particles' accelerations (the integrator's check between
     the force computation and the kicks; the whole state is checked after the kicks)."""
     p = particles
-    checks = [("Acceleration", p.Acceleration[active], active)]
+    checks = [("Acceleration", _rows_of(p.Acceleration, active) if active.size < p.n
+               else p.Acceleration, None if active.size == p.n else active)]
     if not forces_only:
         checks = [("Coordinates", p.Coordinates, None), ("Velocities", p.Velocities, None)] \
             + checks
@@ -73,8 +111,11 @@ def check_state(particles, active, step: int, time: float, forces_only: bool = F
             checks += [(name, getattr(p, name), None) for name in POSITIVE_GAS_FIELDS]
     for name, values, index in checks:
         rows = values.reshape(values.shape[0], -1)
-        where, count = _bad_rows(rows, name in POSITIVE_GAS_FIELDS,
-                                 max(1, min(rows.shape[0], 8 * numba.get_num_threads())))
+        positive = name in POSITIVE_GAS_FIELDS
+        n_chunks = max(1, min(rows.shape[0], 8 * numba.get_num_threads()))
+        if _all_good(rows, positive, n_chunks):
+            continue
+        where, count = _bad_rows(rows, positive, n_chunks)
         if where >= 0:
             i = where if index is None else index[where]
             value = getattr(p, name)[i]
