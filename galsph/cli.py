@@ -88,17 +88,30 @@ class ProgressDisplay:
 
 def command_run(args):
     from galsph.simulation import Simulation
+    from galsph.warmup import cold_kernels, compile_in_helper
 
-    if args.restart:
-        # the original command line again (as SWIFT and GADGET users do): a changed value
-        # that would break bit-identity is refused by name; time_end may be raised
-        simulation = Simulation.from_restart(args.output, ic=args.ic,
-                                             parameter_file=args.params, overrides=args.set,
-                                             progress=ProgressDisplay())
-    else:
-        simulation = Simulation.from_ic(args.ic, parameter_file=args.params,
-                                        overrides=args.set, output_dir=args.output,
-                                        progress=ProgressDisplay())
+    def build():
+        if args.restart:
+            # the original command line again (as SWIFT and GADGET users do): a changed value
+            # that would break bit-identity is refused by name; time_end may be raised
+            return Simulation.from_restart(args.output, ic=args.ic,
+                                           parameter_file=args.params, overrides=args.set,
+                                           progress=ProgressDisplay())
+        return Simulation.from_ic(args.ic, parameter_file=args.params, overrides=args.set,
+                                  output_dir=args.output, progress=ProgressDisplay())
+
+    simulation = build()
+    cold = [] if args.no_warmup else cold_kernels(simulation)
+    if cold:
+        # numba's freshly compiled parallel code runs slower than its cached copy
+        # (galsph.warmup): a helper process compiles and caches the kernels first, and the
+        # run, built again (so its clock starts after the helper), loads them
+        print(f"galsph run: numba's cache lacks {len(cold)} of this run's kernels (first run "
+              f"after an install or an upgrade): compiling them in a helper process first "
+              f"(~30 s, once) so that the run loads them from the cache", flush=True)
+        del simulation
+        compile_in_helper(args.ic, args.params, args.set)
+        simulation = build()
     simulation.run()
 
 
@@ -225,6 +238,10 @@ def build_parser() -> argparse.ArgumentParser:
                      help="resume from OUTDIR/restart/restart.hdf5 (bit-identical); give the "
                           "original run's -p/-P again (a raised TimeIntegration:time_end "
                           "extends the run)")
+    run.add_argument("--no-warmup", action="store_true",
+                     help="on a cold numba cache, compile in this process instead of a helper "
+                          "process first (the freshly compiled code runs slower: "
+                          "galsph.warmup)")
     run.set_defaults(handler=command_run)
 
     plot = commands.add_parser("plot", help="figures of a snapshot or a run (PNG)")
