@@ -8,7 +8,10 @@ DESIGN §5. For each N (default 1e5 and 1e6), on the same particles in the same 
    without its quadrupole option; galsph: theta, geometric opening);
 3. at the kept settings, tree build + accelerations of all particles on all cores is timed
    (median of ``--repeats`` runs), errors re-measured, and (N = 1e6) the peak resident memory
-   of the galsph step recorded.
+   of the galsph step recorded;
+4. galsph's lists are also summed in float64 (``float32_sums=False``) at the same theta: the
+   float32 sums' gain, and how much they change the accelerations against the tree's own
+   error (float32 is kept only where a benchmark shows it safe).
 
 The first galsph call of the process (numba compile, or load from the disk cache) is timed
 separately. The last line is the headline figure.
@@ -41,11 +44,11 @@ PYTREEGRAV_SETTINGS = ([(theta, False) for theta in (0.9, 0.8, 0.75, 0.7, 0.65, 
                        + [(theta, True) for theta in (1.0, 0.95, 0.9, 0.85, 0.8)])
 
 
-def galsph_accelerations(positions, masses, epsilon, theta):
+def galsph_accelerations(positions, masses, epsilon, theta, float32_sums=True):
     """Tree build + accelerations of all particles (what is timed)."""
     tree = build_tree(positions, masses, epsilon)
     acc, _, _ = tree_gravity(tree, np.arange(positions.shape[0]), 1.0, opening="geometric",
-                             theta=theta)
+                             theta=theta, float32_sums=float32_sums)
     return acc
 
 
@@ -125,6 +128,18 @@ def bench(n, target, repeats, n_reference, first_call):
     rms, p99 = errors(acc, reference, subset)
     rows.append({"code": "galsph", "setting": f"theta={chosen['theta']:.2f} quad",
                  "time": statistics.median(times), "rms": rms, "p99": p99, "peak": peak})
+    # the same lists summed in float64: the float32 sums' gain, and what they change
+    times = []
+    for _ in range(repeats):
+        t, acc64 = timed(galsph_accelerations, positions, masses, epsilon, chosen["theta"],
+                         False)
+        times.append(t)
+    rms, p99 = errors(acc64, reference, subset)
+    change = np.linalg.norm(acc - acc64, axis=1) / np.linalg.norm(acc64, axis=1)
+    rows.append({"code": "galsph f64", "setting": f"theta={chosen['theta']:.2f} quad",
+                 "time": statistics.median(times), "rms": rms, "p99": p99,
+                 "peak": float("nan"), "change_rms": float(np.sqrt(np.mean(change ** 2))),
+                 "change_max": float(change.max())})
 
     if pytreegrav is not None:
         pytreegrav_accelerations(positions[:2000], masses[:2000], epsilon, 0.7, False)
@@ -190,8 +205,13 @@ def main(argv=None):
             print(f"{n:>9.0e} {row['code']:<11} {row['setting']:<16} {row['time']:>9.3f} "
                   f"{1e9 * row['time'] / n:>8.0f} {row['rms']:>9.2e} {row['p99']:>9.2e} "
                   f"{peak:>9}")
-        if len(rows) == 2:
-            ratio = rows[1]["time"] / rows[0]["time"]
+        by_code = {row["code"]: row for row in rows}
+        f64 = by_code["galsph f64"]
+        print(f"{n:>9.0e} float32 sums: {f64['time'] / by_code['galsph']['time']:.2f}x the "
+              f"float64 sums' throughput; they change |a| by RMS {f64['change_rms']:.1e}, at "
+              f"most {f64['change_max']:.1e} (the tree's own RMS error: {f64['rms']:.1e})")
+        if "pytreegrav" in by_code:
+            ratio = by_code["pytreegrav"]["time"] / by_code["galsph"]["time"]
             print(f"{n:>9.0e} throughput galsph / pytreegrav = {ratio:.2f}x")
             headline.append(f"N={n:.0e}: {ratio:.2f}x")
         else:

@@ -236,6 +236,22 @@ def test_float32_node_sums_agree_with_float64(plummer):
     assert worst_acc < 1e-6 and worst_phi < 1e-6
 
 
+def test_float32_sums_change_the_forces_far_below_the_tree_error(plummer):
+    positions, _, acc_direct, _, tree = plummer
+    everyone = np.arange(positions.shape[0])
+    acc32, pot32, _ = tree_gravity(tree, everyone, 1.0)
+    acc64, pot64, _ = tree_gravity(tree, everyone, 1.0, float32_sums=False)
+    change = relative_errors(acc32, acc64)
+    rms_change = np.sqrt(np.mean(change ** 2))
+    tree_error = np.sqrt(np.mean(relative_errors(acc64, acc_direct) ** 2))
+    print(f"float32 change RMS {rms_change:.2e}, max {change.max():.2e}, potential "
+          f"{np.abs(pot32 / pot64 - 1).max():.2e}; tree error {tree_error:.2e}")
+    assert change.max() > 0  # the switch changes the sums
+    assert rms_change < 7e-7 and change.max() < 3.5e-5  # measured 2.3e-7 and 1.2e-5
+    assert np.abs(pot32 / pot64 - 1).max() < 1.7e-6  # measured 5.7e-7
+    assert rms_change < 1e-3 * tree_error  # tree error 5.7e-4
+
+
 def test_float32_node_sums_refuse_what_float32_cannot_hold():
     from galsph.gravity.tree import FLOAT32_RANGE, _scaled_nodes
     nbuf = np.zeros((11, 4))

@@ -618,7 +618,7 @@ def _interaction_list(records, links, positions, masses, softening, bx0, by0, bz
 @njit(cache=True, parallel=True)
 def _walk_groups(tree, records, links, group_first, group_count, active_slot, acc_old_tree,
                  criterion, theta, alpha, G, n_chunks, acc, pot, box_size, r_s, r_cut, boxes,
-                 table):
+                 table, float32_sums):
     """Walk once per group, build its interaction list, evaluate it for its active targets.
 
     Results go to ``acc[slot]``, ``pot[slot]`` with ``slot = active_slot[tree position]``.
@@ -687,7 +687,7 @@ def _walk_groups(tree, records, links, group_first, group_count, active_slot, ac
             gcz = 0.5 * (bz0 + bz1)
             length = 0.0
             length_p = 0.0
-            if boxes is None:
+            if boxes is None and float32_sums:
                 if pbuf32.shape[1] < n_p:
                     pbuf32 = np.empty((5, pbuf.shape[1]), dtype=np.float32)
                 half_diagonal = 0.5 * np.sqrt((bx1 - bx0) ** 2 + (by1 - by0) ** 2
@@ -718,9 +718,6 @@ def _walk_groups(tree, records, links, group_first, group_count, active_slot, ac
                         xi, yi, zi, hi_k, pbuf, n_p, box_size, inv_two_rs, cut2, table)
                     nax, nay, naz, nphi = truncated_node_sum(
                         xi, yi, zi, nbuf, n_n, box_size, inv_two_rs, cut2, table)
-                    # the target itself is in the list (its leaf is always opened); it adds
-                    # no force and the potential m_i phi(0, h_i) (erfc(0) = 1), removed here
-                    pphi -= masses[k] * softened_potential(0.0, hi_k)
                 else:
                     if length_p > 0.0:
                         inv_l = 1.0 / length_p
@@ -735,9 +732,6 @@ def _walk_groups(tree, records, links, group_first, group_count, active_slot, ac
                         pphi = scale_m * inv_l * np.float64(sphi)
                     else:
                         pax, pay, paz, pphi = _particle_sum(xi, yi, zi, hi_k, pbuf, n_p)
-                        # the target itself is in the list (its leaf is always opened); it
-                        # adds no force and the potential m_i phi(0, h_i), removed here
-                        pphi -= masses[k] * softened_potential(0.0, hi_k)
                     if length > 0.0:
                         inv_l = 1.0 / length
                         sax, say, saz, sphi = _node_sum32((xi - gcx) * inv_l,
@@ -750,10 +744,14 @@ def _walk_groups(tree, records, links, group_first, group_count, active_slot, ac
                         nphi = scale_m * inv_l * np.float64(sphi)
                     else:
                         nax, nay, naz, nphi = _node_sum(xi, yi, zi, nbuf, n_n)
+                # The target itself is in the particle list (its leaf is always opened); it
+                # adds no force and the potential m_i phi(0, h_i) (erfc(0) = 1), removed here
+                # (the float32 particle sum removes it itself: _particle_sum32).
+                self_phi = 0.0 if length_p > 0.0 else masses[k] * softened_potential(0.0, hi_k)
                 acc[slot, 0] = G * (pax + nax)
                 acc[slot, 1] = G * (pay + nay)
                 acc[slot, 2] = G * (paz + naz)
-                pot[slot] = G * (pphi + nphi)
+                pot[slot] = G * (pphi + nphi - self_phi)
         particle_counts[chunk] = n_particle_interactions
         node_counts[chunk] = n_node_interactions
     return particle_counts.sum(), node_counts.sum()
@@ -778,7 +776,8 @@ def _inverse_permutation(order):
 
 
 def tree_gravity(tree, active, G, opening=None, theta=None, alpha=None, acc_old=None,
-                 group_size=GRAVITY_GROUP_SIZE, box_size=None, r_s=None, r_cut=None):
+                 group_size=GRAVITY_GROUP_SIZE, box_size=None, r_s=None, r_cut=None,
+                 float32_sums=True):
     """Tree accelerations and potentials of the active particles.
 
     Isolated by default; with ``box_size`` TreePM's short range (:mod:`galsph.gravity.shortrange`;
@@ -811,6 +810,10 @@ def tree_gravity(tree, active, G, opening=None, theta=None, alpha=None, acc_old=
         geometric pass this function would make in its place sees the short range only.
     r_s, r_cut : float
         With ``box_size``: the split scale and the cut (r_cut < L / 2).
+    float32_sums : bool, optional
+        Isolated walk: sum the lists in float32 (default; module docstring); False sums them
+        in float64 as the periodic walk does (for ``scripts/bench_gravity.py``'s
+        comparison, and the tests).
 
     Returns
     -------
@@ -853,7 +856,8 @@ def tree_gravity(tree, active, G, opening=None, theta=None, alpha=None, acc_old=
         if acc_old is None or not np.all(acc_old > 0):
             first, _, first_counts = tree_gravity(
                 tree, active, G, opening="geometric", theta=theta, group_size=group_size,
-                box_size=box_size if periodic else None, r_s=r_s, r_cut=r_cut)
+                box_size=box_size if periodic else None, r_s=r_s, r_cut=r_cut,
+                float32_sums=float32_sums)
             acc_old = np.sqrt(np.einsum("ij,ij->i", first, first))
     else:
         acc_old = np.zeros(active.shape[0])
@@ -872,7 +876,7 @@ def tree_gravity(tree, active, G, opening=None, theta=None, alpha=None, acc_old=
     n_particle, n_node = _walk_groups(tree, records, links, group_first, group_count,
                                       active_slot, acc_old_tree, criterion, theta, alpha,
                                       float(G), n_chunks, acc, pot, box_size, r_s, r_cut,
-                                      boxes, table)
+                                      boxes, table, bool(float32_sums))
     counts = {"particle_interactions": int(n_particle), "node_interactions": int(n_node),
               "groups": int(group_first.shape[0])}
     for name, value in first_counts.items():
