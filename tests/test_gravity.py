@@ -252,6 +252,26 @@ def test_float32_sums_change_the_forces_far_below_the_tree_error(plummer):
     assert rms_change < 1e-3 * tree_error  # tree error 5.7e-4
 
 
+def test_float32_particle_sum_is_the_spline_kernel():
+    # _particle_sum32 writes the spline's pieces again in float32 (branch-free): one source
+    # at r / h from 0 to 2 against softening.py's float64 kernel
+    from galsph.gravity.tree import _particle_sum32
+    h = 0.3
+    worst_force = worst_potential = 0.0
+    for u in np.linspace(0.0, 2.0, 401):
+        pbuf32 = np.array([[u * h, 0.0], [0.0, 0.0], [0.0, 0.0], [0.7, 0.3], [h, h]],
+                          dtype=np.float32)  # the source, and the target itself at 0
+        ax, _, _, phi = _particle_sum32(0.0, 0.0, 0.0, h, 0.3, pbuf32, 2)
+        exact_phi = 0.7 * softened_potential(u * h, h)
+        worst_potential = max(worst_potential, abs(phi / exact_phi - 1))
+        if u > 0:
+            exact_ax = 0.7 * softened_force_factor(u * h, h) * (u * h)
+            worst_force = max(worst_force, abs(ax / exact_ax - 1))
+    # measured 3.2e-6 (force, u = 0.93) and 1.0e-6 (potential, u = 0.98): near u = 1 the
+    # outer piece's terms of up to 48 cancel to ~1, so float32's 6e-8 grows ~50x there
+    assert worst_force < 1e-5 and worst_potential < 3e-6
+
+
 def test_float32_node_sums_refuse_what_float32_cannot_hold():
     from galsph.gravity.tree import FLOAT32_RANGE, _scaled_nodes
     nbuf = np.zeros((11, 4))
