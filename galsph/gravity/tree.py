@@ -35,9 +35,10 @@ as per-particle walks at the same theta.
 
 Precision (isolated walk): the lists are built in float64, then each group's list is
 rescaled (relative to the group's centre, in units of a length L and of the root's mass) and
-summed in float32, eight entries per AVX2 instruction instead of four: node sums 2.2x and
-softened particle sums (branch-free there) ~2.5x faster per interaction, the whole gravity
-step 1.6x at N = 1e6 (docs/performance.md). Each target's sums are converted back and added in
+summed in float32, eight entries per AVX2 instruction instead of four (the softened
+particle sum branch-free): the node sum 0.68 against 1.52 ns per interaction in a
+micro-benchmark, all the sums of a Plummer 1e6 step 1.07 -> 0.45 s, the whole gravity step
+1.5-1.6x (docs/performance.md). Each target's sums are converted back and added in
 float64. The change of the forces against the float64 sums (Plummer 2e5, theta 0.6): RMS
 1.8e-7, largest 8.3e-6 of |a|, potentials 1.5e-7, the potential energy 3e-8 (float32's
 approximate reciprocal square root) -- against the tree's own RMS error of 5e-4. A group whose
