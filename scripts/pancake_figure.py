@@ -23,7 +23,7 @@ import numpy as np  # noqa: E402
 from galsph.io.comoving_snapshot import read_comoving_snapshot  # noqa: E402
 from galsph.scenes import zeldovich  # noqa: E402
 from galsph.scenes.boxes import (GAMMA, MPC_UNITS, box_cosmology,  # noqa: E402
-                                 lagrangian_coordinates, temperature_from_internal_energy)
+                                 temperature_from_internal_energy)
 
 COLUMNS = ("position_rms_error", "density_dex_rms", "velocity_mean_abs_error",
            "temperature_dex_rms")

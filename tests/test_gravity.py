@@ -215,7 +215,7 @@ def _group_list(tree, lo, hi, theta=0.6):
 
 
 def test_float32_node_sums_agree_with_float64(plummer):
-    from galsph.gravity.tree import _node_sum, _node_sum32, _scaled_nodes
+    from galsph.gravity.sums import _node_sum, _node_sum32, _scaled_nodes
     tree = plummer[4]
     worst_acc = worst_phi = 0.0
     for lo in range(0, N_PLUMMER, 500):
@@ -255,7 +255,7 @@ def test_float32_sums_change_the_forces_far_below_the_tree_error(plummer):
 def test_float32_particle_sum_is_the_spline_kernel():
     # _particle_sum32 writes the spline's pieces again in float32 (branch-free): one source
     # at r / h from 0 to 2 against softening.py's float64 kernel
-    from galsph.gravity.tree import _particle_sum32
+    from galsph.gravity.sums import _particle_sum32
     h = 0.3
     worst_force = worst_potential = 0.0
     for u in np.linspace(0.0, 2.0, 401):
@@ -273,7 +273,7 @@ def test_float32_particle_sum_is_the_spline_kernel():
 
 
 def test_float32_node_sums_refuse_what_float32_cannot_hold():
-    from galsph.gravity.tree import FLOAT32_RANGE, _scaled_nodes
+    from galsph.gravity.sums import FLOAT32_RANGE, _scaled_nodes
     nbuf = np.zeros((11, 4))
     nbuf[:4] = 1.0
     nbuf32 = np.empty((10, 4), dtype=np.float32)
@@ -286,7 +286,7 @@ def test_float32_node_sums_refuse_what_float32_cannot_hold():
 
 
 def test_float32_node_sums_flush_quadrupole_residues():
-    from galsph.gravity.tree import _scaled_nodes
+    from galsph.gravity.sums import _scaled_nodes
     nbuf = np.zeros((11, 2))
     nbuf[0] = (3.0, 0.0)
     nbuf[1] = (0.0, 4.0)

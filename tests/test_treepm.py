@@ -17,7 +17,8 @@ from galsph.gravity import accelerations, gravity, potentials
 from galsph.gravity.mesh import mesh_gravity
 from galsph.gravity.shortrange import (TABLE_STEPS_PER_UNIT, truncated_node_sum,
                                        truncation_functions, truncation_table)
-from galsph.gravity.tree import TRUNCATION_TABLE, _node_sum, tree_gravity
+from galsph.gravity.sums import _node_sum
+from galsph.gravity.tree import TRUNCATION_TABLE, tree_gravity
 from galsph.gravity.treepm import mesh_scales, treepm_gravity
 from galsph.references.ewald import SIMPLE_CUBIC_POTENTIAL, ewald_gravity
 from galsph.scenes.plummer import clumps_in_periodic_box

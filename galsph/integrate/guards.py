@@ -24,6 +24,7 @@ import numpy as np
 from numba import njit, prange
 
 from galsph.errors import RunError
+from galsph.tree.build import gather_rows
 
 #: Fields no step changes (not backed up).
 CONSTANT_FIELDS = ("Masses", "ParticleIDs", "PartType", "Softening")
@@ -55,16 +56,6 @@ def _all_good(values, positive, n_chunks):
         if positive and not smallest[chunk] > 0.0:
             return False
     return True
-
-
-@njit(cache=True, parallel=True)
-def _rows_of(values, index):
-    """``values[index]`` for an (n, k) array (the active particles' accelerations)."""
-    out = np.empty((index.shape[0], values.shape[1]))
-    for a in prange(index.shape[0]):
-        for k in range(values.shape[1]):
-            out[a, k] = values[index[a], k]
-    return out
 
 
 @njit(cache=True, parallel=True)
@@ -102,7 +93,7 @@ def check_state(particles, active, step: int, time: float, forces_only: bool = F
     ``forces_only``: just the active particles' accelerations (the integrator's check between
     the force computation and the kicks; the whole state is checked after the kicks)."""
     p = particles
-    checks = [("Acceleration", _rows_of(p.Acceleration, active) if active.size < p.n
+    checks = [("Acceleration", gather_rows(p.Acceleration, active) if active.size < p.n
                else p.Acceleration, None if active.size == p.n else active)]
     if not forces_only:
         checks = [("Coordinates", p.Coordinates, None), ("Velocities", p.Velocities, None)] \
