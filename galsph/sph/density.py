@@ -202,12 +202,11 @@ def _solve_smoothing_length(row, r_list, m_list, n, target, h, lo, hi, reach, to
 def _candidate_buffers(capacity):
     """Per-chunk scratch of :func:`_density_groups` for ``capacity`` candidates: the candidate
     rows (x, y, z, vx, vy, vz, m, and m a of the entropy weights), r^2, the distance list (r,
-    m, candidate number), the kernel values of the h iterations, the list's rows and the final
-    terms."""
+    m, candidate number), the kernel values of the h iterations and the neighbour records of
+    the final sums."""
     return (np.empty((8, capacity)), np.empty(capacity), np.empty(capacity),
             np.empty(capacity), np.empty(capacity, dtype=np.int64), np.empty(capacity),
-            np.empty(capacity), np.empty(capacity), np.empty((6, capacity)),
-            np.empty((_FINAL_ROWS, capacity)))
+            np.empty(capacity), np.empty(capacity), np.empty((_PAIR_ROWS, capacity)))
 
 
 @njit(cache=True, parallel=True)
@@ -225,8 +224,8 @@ def _density_groups(positions, velocities, masses, particle_reach, reach, box_mi
     for chunk in prange(n_chunks):
         index = np.empty(1024, dtype=np.int64)
         flags = np.empty(1024, dtype=np.bool_)
-        (cand, r2_buf, r_list, m_list, c_list, q_buf, w_buf, dw_buf, pairs,
-         final_work) = _candidate_buffers(index.shape[0])
+        (cand, r2_buf, r_list, m_list, c_list, q_buf, w_buf, dw_buf,
+         pairs) = _candidate_buffers(index.shape[0])
         row = kernel_row(kernel_id)
         t_pos = np.empty(max_group, dtype=np.int64)
         t_h = np.empty(max_group)
@@ -256,8 +255,8 @@ def _density_groups(positions, velocities, masses, particle_reach, reach, box_mi
                     box_min, box_max, next_node, is_leaf, first, count, reach, positions,
                     particle_reach, lo, hi, radius, box_size, index, flags)
                 if cand.shape[1] < index.shape[0]:
-                    (cand, r2_buf, r_list, m_list, c_list, q_buf, w_buf, dw_buf, pairs,
-                     final_work) = _candidate_buffers(index.shape[0])
+                    (cand, r2_buf, r_list, m_list, c_list, q_buf, w_buf, dw_buf,
+                     pairs) = _candidate_buffers(index.shape[0])
                 for d in range(3):  # row by row: a gather per row
                     for c in range(n_c):
                         cand[d, c] = positions[index[c], d]
@@ -292,12 +291,11 @@ def _density_groups(positions, velocities, masses, particle_reach, reach, box_mi
                         continue
                     # h settled (h <= radius): the final sums over this target's list
                     s = slot[k]
-                    rho, drho_dh, f, div_v, curl_v, n_ngb_found = _final_sums(
+                    rho, drho_dh, f, div_v, curl_v, n_ngb_found, y, dy_dh = _final_sums(
                         row, h, xi, yi, zi, velocities[k, 0], velocities[k, 1],
-                        velocities[k, 2], cand, c_list, m_list, n_r, box_size, pairs,
-                        final_work)
+                        velocities[k, 2], cand, c_list, r_list, r2_buf, n_r, box_size, pairs,
+                        weights is not None)
                     if weights is not None:
-                        y, dy_dh = _weighted_sums(cand, c_list, n_r, final_work)
                         y_out[s] = y
                         dydh_out[s] = 0.0 if status == 3 else dy_dh
                     if status == 3:
@@ -335,91 +333,96 @@ def _distance_list(xi, yi, zi, cand, n_c, radius2, box_size, flags, r2_buf, r_li
     return n
 
 
-#: Rows of the per-neighbour work record of :func:`_final_terms`.
-_F_R2, _F_W, _F_DWDH, _F_G, _F_DOT, _F_CX, _F_CY, _F_CZ = range(8)
-_FINAL_ROWS = 8
+#: Fast-math flags of the neighbour sums: :data:`~galsph.sph.kernels.FASTMATH` and
+#: ``reassoc``, so that LLVM vectorises the sums (partial sums per SIMD lane). That is safe for
+#: reproducibility here because the sums run over a target's neighbours alone (r < h, in tree
+#: order, :func:`_final_sums`), a list that does not depend on the group or on which other
+#: particles are active; the partial sums therefore do not either. Measured on 2 cores, N = 1e5
+#: lattice: the density pass 7 % faster than with the terms stored and summed in order.
+SUMS_FASTMATH = FASTMATH | {"reassoc"}
+
+#: Rows of the neighbour record of :func:`_final_sums` (candidate rows 0-7, then r, r^2).
+_P_X, _P_Y, _P_Z, _P_VX, _P_VY, _P_VZ, _P_M, _P_MA, _P_R, _P_R2 = range(10)
+_PAIR_ROWS = 10
 
 
-@njit(cache=True, fastmath=FASTMATH, error_model="numpy")
-def _final_terms(row, h, xi, yi, zi, vxi, vyi, vzi, pairs, n, lx, ly, lz, work):
-    """Per entry of a target's distance list (``pairs``: its x, y, z, vx, vy, vz rows in list
-    order): r^2, W, dW/dh, dW/dr / r and the velocity terms of div v and curl v (one
-    independent pass; it vectorises). :func:`_final_sums` adds them up in list order."""
+@njit(cache=True, fastmath=SUMS_FASTMATH, error_model="numpy")
+def _neighbour_sums(row, h, xi, yi, zi, vxi, vyi, vzi, pairs, n, lx, ly, lz, weighted):
+    """The kernel sums of one target over its neighbour records ``pairs`` (rows
+    ``_P_*``, n entries): rho, d rho/dh, sum m_j dW/dr v_ij . r_ij / r, the three components
+    of sum m_j dW/dr v_ij x r_ij / r, and (``weighted``) y = sum m_j a_j W and dy/dh. One
+    fused pass (it vectorises; :data:`SUMS_FASTMATH`); ``grad_i W_ij = (r_ij / r) dW/dr`` is
+    0 for the particle itself (r = 0)."""
     hx, hy, hz = 0.5 * lx, 0.5 * ly, 0.5 * lz
-    for e in range(n):
-        dx, dy, dz, r2 = separation(xi, yi, zi, pairs[0, e], pairs[1, e], pairs[2, e], lx, ly,
-                                    lz, hx, hy, hz)
-        r = np.sqrt(r2)
-        w, dw_dh = density_pair(row, r, h)
-        dvx = vxi - pairs[3, e]
-        dvy = vyi - pairs[4, e]
-        dvz = vzi - pairs[5, e]
-        work[_F_R2, e] = r2
-        work[_F_W, e] = w
-        work[_F_DWDH, e] = dw_dh
-        # grad_i W_ij = (r_ij / r) dW/dr; 0 for the particle itself (r = 0)
-        work[_F_G, e] = kernel_dw_dr_row(row, r, h) / r if r2 > 0.0 else 0.0
-        work[_F_DOT, e] = dvx * dx + dvy * dy + dvz * dz
-        work[_F_CX, e] = dvy * dz - dvz * dy
-        work[_F_CY, e] = dvz * dx - dvx * dz
-        work[_F_CZ, e] = dvx * dy - dvy * dx
-
-
-@njit(cache=True, fastmath=FASTMATH, error_model="numpy")
-def _final_sums(row, h, xi, yi, zi, vxi, vyi, vzi, cand, c_list, m_list, n_list, box_size,
-                pairs, work):
-    """Density, d rho/dh, grad-h factor, div v and |curl v| of one target at its final h,
-    over its distance list (candidate numbers ``c_list`` and masses ``m_list``, in candidate
-    order): the list's records copied, their terms (:func:`_final_terms`), the sums in list
-    order.
-
-    Springel 2005, eqs. 5 and 8; Price 2012, eqs. 38-39 (module docstring)."""
-    for q in range(6):  # row by row: a gather per row (measured 3x faster)
-        for e in range(n_list):
-            pairs[q, e] = cand[q, c_list[e]]
-    _final_terms(row, h, xi, yi, zi, vxi, vyi, vzi, pairs, n_list, box_size[0], box_size[1],
-                 box_size[2], work)
     rho = 0.0
     drho_dh = 0.0
     div_sum = 0.0
     curl_x = 0.0
     curl_y = 0.0
     curl_z = 0.0
-    n_found = 0
+    y = 0.0
+    dy_dh = 0.0
+    for e in range(n):
+        dx, dy, dz, _ = separation(xi, yi, zi, pairs[_P_X, e], pairs[_P_Y, e], pairs[_P_Z, e],
+                                   lx, ly, lz, hx, hy, hz)
+        r = pairs[_P_R, e]
+        w, dw_dh = density_pair(row, r, h)
+        m = pairs[_P_M, e]
+        rho += m * w
+        drho_dh += m * dw_dh
+        g = m * (kernel_dw_dr_row(row, r, h) / r if pairs[_P_R2, e] > 0.0 else 0.0)
+        dvx = vxi - pairs[_P_VX, e]
+        dvy = vyi - pairs[_P_VY, e]
+        dvz = vzi - pairs[_P_VZ, e]
+        div_sum += g * (dvx * dx + dvy * dy + dvz * dz)
+        curl_x += g * (dvy * dz - dvz * dy)
+        curl_y += g * (dvz * dx - dvx * dz)
+        curl_z += g * (dvx * dy - dvy * dx)
+        if weighted:
+            ma = pairs[_P_MA, e]
+            y += ma * w
+            dy_dh += ma * dw_dh
+    return rho, drho_dh, div_sum, curl_x, curl_y, curl_z, y, dy_dh
+
+
+@njit(cache=True, fastmath=FASTMATH, error_model="numpy")
+def _final_sums(row, h, xi, yi, zi, vxi, vyi, vzi, cand, c_list, r_list, r2_buf, n_list,
+                box_size, pairs, weighted):
+    """Density, d rho/dh, grad-h factor, div v, |curl v|, neighbour count and (``weighted``)
+    y, dy/dh of one target at its final h, from its distance list (candidate numbers
+    ``c_list``, distances ``r_list``, in candidate order; ``r2_buf`` the candidates' r^2).
+
+    The list is first cut to the neighbours, the entries with a kernel term at all (r / h < 1
+    or r^2 < h^2: exactly the entries that add something, so the sums are those over the
+    whole list); their candidate rows, r and r^2 are copied in list order (a gather per row,
+    measured 3x faster than record by record); then :func:`_neighbour_sums`. ``c_list`` is
+    overwritten. Springel 2005, eqs. 5 and 8; Price 2012, eqs. 38-39 (module docstring)."""
+    inv_h = 1.0 / h
     h2 = h * h
-    # Branch-free: beyond h the kernel terms vanish (exactly for q >= 1; an entry with
-    # r^2 >= h^2 whose q rounds just below 1 adds ~(1 - q)^3 ~ 1e-48 of its value, far below
-    # rounding), and g of the particle itself is 0: the sums are those of the neighbours.
-    for e in range(n_list):
-        n_found += work[_F_R2, e] < h2
-        m = m_list[e]
-        rho += m * work[_F_W, e]
-        drho_dh += m * work[_F_DWDH, e]
-        g = m * work[_F_G, e]  # m_j dW/dr / r
-        div_sum += g * work[_F_DOT, e]
-        curl_x += g * work[_F_CX, e]
-        curl_y += g * work[_F_CY, e]
-        curl_z += g * work[_F_CZ, e]
+    n = 0
+    n_found = 0
+    for e in range(n_list):  # branch-free: every entry is written, n advances by the flag
+        c = c_list[e]
+        r = r_list[e]
+        r2 = r2_buf[c]
+        c_list[n] = c
+        pairs[_P_R, n] = r
+        pairs[_P_R2, n] = r2
+        n_found += r2 < h2
+        n += (r * inv_h < 1.0) | (r2 < h2)
+    for q in range(_P_MA + 1 if weighted else _P_MA):
+        for e in range(n):
+            pairs[q, e] = cand[q, c_list[e]]
+    rho, drho_dh, div_sum, curl_x, curl_y, curl_z, y, dy_dh = _neighbour_sums(
+        row, h, xi, yi, zi, vxi, vyi, vzi, pairs, n, box_size[0], box_size[1], box_size[2],
+        weighted)
     if n_found > 1:
         f = 1.0 / max(1.0 + h * drho_dh / (3.0 * rho), GRAD_H_DENOMINATOR_MIN)
     else:
         f = 1.0  # no neighbour but itself: rho = m W(0, h), no grad-h term (SWIFT)
     scale = f / rho
     curl = scale * np.sqrt(curl_x * curl_x + curl_y * curl_y + curl_z * curl_z)
-    return rho, drho_dh, f, -scale * div_sum, curl, n_found
-
-
-@njit(cache=True, fastmath=FASTMATH, error_model="numpy")
-def _weighted_sums(cand, c_list, n_list, work):
-    """``y = sum_j m_j a_j W_j`` and ``dy/dh = sum_j m_j a_j dW_j/dh`` over a target's list,
-    from the kernel terms :func:`_final_sums` left in ``work`` (row 7 of ``cand``: m a)."""
-    y = 0.0
-    dy_dh = 0.0
-    for e in range(n_list):
-        weight = cand[7, c_list[e]]
-        y += weight * work[_F_W, e]
-        dy_dh += weight * work[_F_DWDH, e]
-    return y, dy_dh
+    return rho, drho_dh, f, -scale * div_sum, curl, n_found, y, dy_dh
 
 
 def compute_density(tree, positions, velocities, masses, smoothing_length, active, n_gas,

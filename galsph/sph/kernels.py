@@ -50,9 +50,12 @@ import numpy as np
 from numba import njit, prange
 
 #: Fast-math flags for the pair loops. Not ``nnan`` / ``ninf``: open boundaries use an
-#: infinite box size in the periodic wrap. Not ``reassoc``: vectorised reductions would then
-#: depend on where a target's neighbours sit in its group's candidate list, so an active
-#: subset would differ from an all-active call in the last bit (measured gain only ~10 %).
+#: infinite box size in the periodic wrap. Not ``reassoc``: vectorised reductions over a list
+#: whose length depends on the target's group (its candidates, or those within the group's
+#: radius) would put a neighbour in another SIMD lane when other particles are active, so an
+#: active subset would differ from an all-active call in the last bit. The sums over a list of
+#: exactly a target's neighbours (the final density sums, the force pairs) do take
+#: ``reassoc``: :data:`galsph.sph.density.SUMS_FASTMATH`.
 FASTMATH = {"nsz", "arcp", "contract", "afn"}
 
 _PI = np.pi

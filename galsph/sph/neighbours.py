@@ -104,6 +104,20 @@ def _same_rows(positions, order, tree_positions):
 
 
 @njit(cache=True, parallel=True)
+def _outside_box(positions, box):
+    """Number of coordinates outside [0, box] (one parallel pass; numpy's strided
+    ``min(axis=0)`` and ``max(axis=0)`` over the (N, 3) array took 4 ms at N = 1e5, 4 % of
+    a density pass)."""
+    outside = 0
+    for k in prange(positions.shape[0]):
+        for d in range(3):
+            x = positions[k, d]
+            if x < 0.0 or x > box[d]:
+                outside += 1
+    return outside
+
+
+@njit(cache=True, parallel=True)
 def tree_order_field(order, n_gas, values, fill):
     """``values`` (over gas, original order) copied into tree order; ``fill`` for non-gas."""
     out = np.empty(order.shape[0])
@@ -371,8 +385,7 @@ def validate_common(tree, positions, velocities, masses, active, n_gas, kernel_i
         box = np.broadcast_to(box, (3,)).copy()
         if np.any(~np.isfinite(box)) or np.any(box <= 0):
             raise ValueError(f"box_size must be three positive lengths, got {box_size}")
-        if check_tree and ((tree.positions.min(axis=0) < 0).any()
-                           or (tree.positions.max(axis=0) > box).any()):
+        if check_tree and _outside_box(tree.positions, box) > 0:
             raise ValueError("periodic positions must be wrapped into [0, box_size) per axis")
     velocities = np.ascontiguousarray(velocities, dtype=np.float64)
     if velocities.shape != (n, 3):
