@@ -12,7 +12,9 @@ over a 25 % uniform background; softening 1e-3 L):
    mesh), and with the 4-point finite-difference gradient in place of the spectral one;
 3. the periodic force computation (tree build + mesh + short-range walk) is timed beside the
    isolated tree (tree build + walk) on the same particles, each the median of ``--repeats``
-   runs, with the first call of the process (numba compile or cache load) apart.
+   runs, with the first call of the process (numba compile or cache load) apart; the
+   short-range walk also with its list sums in float64 (``float32_sums=False``), on the same
+   particles, for what float32 gains.
 
 Usage: ``python scripts/bench_periodic.py [--n 20000] [--targets 1000] [--repeats 5]
 [--workers 1]``. Set NUMBA_NUM_THREADS to choose the cores. The last line is the headline.
@@ -128,6 +130,8 @@ def timing_table(positions, masses, repeats, workers):
             interlace=False),
         "  short-range walk": lambda: tree_gravity(tree, everyone, 1.0, box_size=BOX, r_s=r_s,
                                                    r_cut=r_cut),
+        "  short-range walk, float64": lambda: tree_gravity(
+            tree, everyone, 1.0, box_size=BOX, r_s=r_s, r_cut=r_cut, float32_sums=False),
         "  isolated walk alone": lambda: tree_gravity(tree, everyone, 1.0),
     }
     for label, run in parts.items():

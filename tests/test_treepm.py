@@ -196,9 +196,15 @@ def test_lattice_feels_no_force(offset):
     positions = positions + np.asarray(offset) * spacing
     mass = 1.0 / n ** 3
     acc, pot = gravity(positions, mass, EPSILON, box_size=BOX)
-    # the bound is 1e-4 G m / d^2: measured 1.6e-18 and 7.9e-15 (every particle sees
-    # the same mesh cell offsets and a mirror-symmetric cut neighbourhood: round-off)
-    assert np.abs(acc).max() < 1e-12 * mass / spacing ** 2
+    # the bound is 1e-4 G m / d^2. The short range's float32 sums leave their
+    # round-off: measured 6.8e-8 G m / d^2 at both offsets (float32 resolves 6e-8)
+    assert np.abs(acc).max() < 2e-7 * mass / spacing ** 2
+    # in float64, round-off: measured 1.6e-18 and 7.9e-15 (every particle sees the same mesh
+    # cell offsets and a mirror-symmetric cut neighbourhood)
+    acc64, _, _ = treepm_gravity(build_tree(positions, np.full(n ** 3, mass), EPSILON),
+                                 np.arange(n ** 3), 1.0, BOX, 64, 1.25, 4.5,
+                                 float32_sums=False)
+    assert np.abs(acc64).max() < 1e-12 * mass / spacing ** 2
     # phi = 2.8373 G m / d (Ewald, the Wigner constant): measured 0.26 % and 0.40 % (the cut
     # and the mesh's own potential at r = 0 err; the forces cancel by symmetry)
     np.testing.assert_allclose(pot * spacing / mass, SIMPLE_CUBIC_POTENTIAL, rtol=1.2e-2)
@@ -222,6 +228,40 @@ def test_active_subset_and_relative_criterion():
     acc, _, _ = treepm_gravity(tree, everyone, 1.0, BOX, opening="relative", alpha=0.002,
                                **mesh)
     np.testing.assert_array_equal(acc, by_hand)
+
+
+def test_float32_short_range_sums_change_the_forces_far_below_the_treepm_error():
+    # TreePM errs by RMS 1.6e-3 against Ewald (bench_periodic.py); float32 moves |a| by
+    # measured RMS 3.4e-7, largest 8.1e-6 (N = 2e4; 2.7e-7 and 1.2e-5 at N = 1e5), the
+    # potentials by 2.2e-7 of the largest
+    positions, _, masses = clumps_in_periodic_box(20000, seed=5)
+    tree = build_tree(positions, masses, EPSILON)
+    everyone = np.arange(20000)
+    r_s, r_cut = mesh_scales(BOX, 64, 1.25, 4.5)
+    short = {"box_size": BOX, "r_s": r_s, "r_cut": r_cut}
+    acc32, pot32, _ = tree_gravity(tree, everyone, 1.0, **short)
+    acc64, pot64, _ = tree_gravity(tree, everyone, 1.0, float32_sums=False, **short)
+    change = relative_errors(acc32, acc64)
+    rms = np.sqrt(np.mean(change ** 2))
+    print(f"float32 change RMS {rms:.2e}, max {change.max():.2e}, potential "
+          f"{np.abs(pot32 - pot64).max() / np.abs(pot64).max():.2e}")
+    assert 0.0 < rms < 8e-7
+    assert change.max() < 2.4e-5
+    assert np.abs(pot32 - pot64).max() < 6.6e-7 * np.abs(pot64).max()
+
+
+def test_float32_short_range_sums_need_the_group_image():
+    # a cut of 0.35 L: imaging a group's list about its centre no longer gives every target's
+    # minimum image (shortrange.IMAGE_REACH), so every list takes the float64 sums
+    positions, _, masses = clumps_in_periodic_box(3000, seed=6)
+    tree = build_tree(positions, masses, EPSILON)
+    r_s, r_cut = mesh_scales(BOX, 16, 1.25, 4.5)
+    assert r_cut == pytest.approx(0.3515625)
+    short = {"box_size": BOX, "r_s": r_s, "r_cut": r_cut}
+    acc32, pot32, _ = tree_gravity(tree, np.arange(3000), 1.0, **short)
+    acc64, pot64, _ = tree_gravity(tree, np.arange(3000), 1.0, float32_sums=False, **short)
+    np.testing.assert_array_equal(acc32, acc64)
+    np.testing.assert_array_equal(pot32, pot64)
 
 
 def spline_force_factor(r, h):

@@ -52,6 +52,17 @@ where the isolated walk takes 0.027 s), so c(u) and s(u) are read from a table
 the factors, far under the mesh's ~3e-3), as GADGET-2 tabulates its factors. The table ends
 at u = 8 (erfc(8) = 1e-29) with zeros, so list entries beyond the cut read zero.
 
+Precision: as the isolated walk (:mod:`galsph.gravity.tree`), each group's list is summed
+in float32 (:func:`truncated_particle_sum32`, :func:`truncated_node_sum32`: twice the
+entries per vector instruction, the table as float32), after imaging it about the group's centre, which
+is every target's minimum image while r_cut + w + the group's half diagonal < L / 2
+(:data:`IMAGE_REACH`), so the sums need no image per pair; lists that fail this or the
+isolated walk's float32 range tests take the float64 sums above. Measured on 2 cores, clustered
+box of 1e5 (``scripts/bench_periodic.py``): the walk 0.39-0.42 -> 0.25 s, |a| changed by RMS
+2.7e-7 (largest 1.2e-5) against TreePM's RMS error of 1.6e-3 against Ewald. A conditional
+inside these loops (the cut, the table lookup as an inlined helper) kept them scalar: the cut
+is a factor of 0 or 1, the lookup a plain function LLVM inlines.
+
 numba's disk cache does not see a change here from the walk that inlines these sums
 (:func:`galsph.gravity.tree._walk_groups` is cached by ``tree.py``'s own date): after editing
 this module, delete ``galsph/gravity/__pycache__/tree.*``.
@@ -73,6 +84,7 @@ import numpy as np
 from numba import njit, prange
 
 from galsph.gravity.softening import softened_force_factor, softened_potential
+from galsph.gravity.sums import unscaled
 
 TWO_OVER_SQRT_PI = 2.0 / math.sqrt(math.pi)
 
@@ -100,7 +112,7 @@ def truncation_table():
     return table
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, fastmath=True, error_model="numpy")
 def truncation_functions(table, u):
     """``(c, s)`` = (erfc(u), (2 u / sqrt(pi)) exp(-u^2)) by linear interpolation in
     :func:`truncation_table`; GADGET's short-range factors are ``c + s`` (force) and ``c``
@@ -137,10 +149,10 @@ def truncated_particle_sum(xi, yi, zi, hi, pbuf, n_p, box_size, inv_two_rs, cut2
         dz -= box_size * np.rint(dz * inv_box)
         r2 = dx * dx + dy * dy + dz * dz
         h = max(hi, ph[j])
-        if (r2 == 0.0 and h == 0.0) or r2 > cut2:
-            continue
         r = np.sqrt(r2)
-        c, s = truncation_functions(table, r * inv_two_rs)
+        # beyond the cut: read the table's zero rows (branch-free, so the loop vectorises; a
+        # pair at r = 0 without softening has f = p = 0)
+        c, s = truncation_functions(table, r * inv_two_rs if r2 <= cut2 else TABLE_END)
         m = pm[j]
         mf = m * softened_force_factor(r, h) * (c + s)
         ax -= mf * dx
@@ -180,11 +192,10 @@ def truncated_node_sum(xi, yi, zi, nbuf, n_n, box_size, inv_two_rs, cut2, table)
         ry -= box_size * np.rint(ry * inv_box)
         rz -= box_size * np.rint(rz * inv_box)
         r2 = rx * rx + ry * ry + rz * rz
-        if r2 > cut2:
-            continue
         inv_r2 = 1.0 / r2
         inv_r = np.sqrt(inv_r2)
-        u = r2 * inv_r * inv_two_rs
+        # beyond the cut: read the table's zero rows (branch-free, so the loop vectorises)
+        u = r2 * inv_r * inv_two_rs if r2 <= cut2 else TABLE_END
         c, s = truncation_functions(table, u)
         u2 = u * u
         d0 = c * inv_r
@@ -204,6 +215,214 @@ def truncated_node_sum(xi, yi, zi, nbuf, n_n, box_size, inv_two_rs, cut2, table)
         az += radial * rz + third_d2 * qrz
         phi -= cm[j] * d0 + 0.16666666666666666 * d2 * rqr + t6 * (d2 * r2 + 3.0 * d1)
     return ax, ay, az, phi
+
+
+@njit(cache=True, fastmath=True, error_model="numpy")
+def truncation_functions32(table32, u):
+    """:func:`truncation_functions` in float32 (``table32``: the table as float32, ``u`` a
+    float32)."""
+    x = min(u * np.float32(TABLE_STEPS_PER_UNIT), np.float32(table32.shape[0] - 2))
+    k = int(x)
+    f = x - np.float32(k)
+    return (table32[k, 0] + f * (table32[k + 1, 0] - table32[k, 0]),
+            table32[k, 1] + f * (table32[k + 1, 1] - table32[k, 1]))
+
+
+@njit(cache=True, fastmath=True, error_model="numpy")
+def truncated_particle_sum32(xi, yi, zi, hi, mi, pbuf32, n_p, inv_two_rs, cut2, table32):
+    """:func:`truncated_particle_sum` in float32 on a list scaled by
+    :func:`galsph.gravity.sums._scaled_particles` from one imaged about the group's centre
+    (so no minimum image per pair), at the scaled target; ``inv_two_rs`` and ``cut2`` in the
+    same units; returns float32 sums in them. The spline as in
+    :func:`galsph.gravity.sums._particle_sum32` (branch-free; its self-term treatment: erfc(0)
+    = 1, so a pair at r = 0 has the Newtonian self term)."""
+    x = np.float32(xi)
+    y = np.float32(yi)
+    z = np.float32(zi)
+    h_i = np.float32(hi)
+    inv_2rs = np.float32(inv_two_rs)
+    cut = np.float32(cut2)
+    ax = np.float32(0.0)
+    ay = np.float32(0.0)
+    az = np.float32(0.0)
+    phi = np.float32(0.0)
+    px = pbuf32[0]
+    py = pbuf32[1]
+    pz = pbuf32[2]
+    pm = pbuf32[3]
+    ph = pbuf32[4]
+    one = np.float32(1.0)
+    half = np.float32(0.5)
+    zero = np.float32(0.0)
+    coincident = np.float32(0.0)
+    n_apart = np.float32(0.0)
+    for j in range(n_p):
+        dx = x - px[j]
+        dy = y - py[j]
+        dz = z - pz[j]
+        r2 = dx * dx + dy * dy + dz * dz
+        r = np.sqrt(r2)
+        h = max(h_i, ph[j])
+        inv_h = one / h
+        u = r * inv_h
+        u2 = u * u
+        f_in = np.float32(10.666666666666667) + u2 * (np.float32(32.0) * u
+                                                    - np.float32(38.4))
+        p_in = np.float32(-2.8) + u2 * (np.float32(5.333333333333333)
+                                        + u2 * (np.float32(6.4) * u - np.float32(9.6)))
+        v = max(u, half)
+        inv_v = one / v
+        f_out = (np.float32(21.333333333333333)
+                 + v * (np.float32(-48.0) + v * (np.float32(38.4)
+                                                 - np.float32(10.666666666666667) * v))
+                 - np.float32(0.066666666666666667) * inv_v * inv_v * inv_v)
+        p_out = (np.float32(-3.2) + np.float32(0.066666666666666667) * inv_v
+                 + v * v * (np.float32(10.666666666666667)
+                            + v * (np.float32(-16.0) + v * (np.float32(9.6)
+                                                            - np.float32(2.1333333333333333) * v))))
+        inv_u = one / max(u, one)
+        f = f_in if u < half else (f_out if u < one else inv_u * inv_u * inv_u)
+        p = p_in if u < half else (p_out if u < one else -inv_u)
+        inside = np.float32(r2 <= cut)
+        c, s = truncation_functions32(table32, r * inv_2rs)
+        c = c * inside
+        s = s * inside
+        inv_h2 = inv_h * inv_h
+        mf = pm[j] * f * inv_h2 * inv_h * (c + s)
+        ax -= mf * dx
+        ay -= mf * dy
+        az -= mf * dz
+        weight = pm[j] * inv_h
+        apart = r2 == zero
+        phi += (zero if apart else weight * c) * p
+        coincident += weight if apart else zero
+        n_apart += one if apart else zero
+    if n_apart > np.float32(1.5):
+        # coincident particles: phi(0, h) = -2.8 / h each, erfc(0) = 1; the target's removed
+        phi += np.float32(-2.8) * (coincident - np.float32(mi) * (one / h_i))
+    return ax, ay, az, phi
+
+
+@njit(cache=True, fastmath=True, error_model="numpy")
+def truncated_node_sum32(xi, yi, zi, nbuf32, n_n, inv_two_rs, cut2, table32):
+    """:func:`truncated_node_sum` in float32 on a list scaled by
+    :func:`galsph.gravity.sums._scaled_nodes` from one imaged about the group's centre (row
+    10, the trace T, scaled by :func:`scaled_traces`), at the scaled target; returns float32
+    sums in those units. The powers of 1 / r are formed as in
+    :func:`galsph.gravity.sums._node_sum32`, inside float32's range."""
+    x = np.float32(xi)
+    y = np.float32(yi)
+    z = np.float32(zi)
+    inv_2rs = np.float32(inv_two_rs)
+    cut = np.float32(cut2)
+    one = np.float32(1.0)
+    sixth = np.float32(0.16666666666666666)
+    third = np.float32(0.3333333333333333)
+    two_thirds = np.float32(0.6666666666666666)
+    four_fifteenths = np.float32(0.26666666666666666)
+    ax = np.float32(0.0)
+    ay = np.float32(0.0)
+    az = np.float32(0.0)
+    phi = np.float32(0.0)
+    cx = nbuf32[0]
+    cy = nbuf32[1]
+    cz = nbuf32[2]
+    cm = nbuf32[3]
+    qxx = nbuf32[4]
+    qyy = nbuf32[5]
+    qzz = nbuf32[6]
+    qxy = nbuf32[7]
+    qxz = nbuf32[8]
+    qyz = nbuf32[9]
+    trace = nbuf32[10]
+    for j in range(n_n):
+        rx = x - cx[j]
+        ry = y - cy[j]
+        rz = z - cz[j]
+        r2 = rx * rx + ry * ry + rz * rz
+        inv_r2 = one / r2
+        inv_r = np.sqrt(inv_r2)
+        u = r2 * inv_r * inv_2rs
+        # zero beyond the cut, by a factor (a conditional here stops the loop vectorising)
+        inside = np.float32(r2 <= cut)
+        c, s = truncation_functions32(table32, u)
+        c = c * inside
+        s = s * inside
+        u2 = u * u
+        d0 = c * inv_r
+        d1 = -(c + s) * inv_r * inv_r2
+        d2 = np.float32(3.0) * (c + s * (one + two_thirds * u2)) * inv_r * inv_r2 * inv_r2
+        d3 = np.float32(-15.0) * (c + s * (one + u2 * (two_thirds + four_fifteenths * u2))) \
+            * inv_r * inv_r2 * inv_r2 * inv_r2
+        qrx = qxx[j] * rx + qxy[j] * ry + qxz[j] * rz
+        qry = qxy[j] * rx + qyy[j] * ry + qyz[j] * rz
+        qrz = qxz[j] * rx + qyz[j] * ry + qzz[j] * rz
+        rqr = rx * qrx + ry * qry + rz * qrz
+        t6 = trace[j] * sixth
+        radial = cm[j] * d1 + sixth * d3 * rqr + t6 * (d3 * r2 + np.float32(5.0) * d2)
+        third_d2 = third * d2
+        ax += radial * rx + third_d2 * qrx
+        ay += radial * ry + third_d2 * qry
+        az += radial * rz + third_d2 * qrz
+        phi -= cm[j] * d0 + sixth * d2 * rqr + t6 * (d2 * r2 + np.float32(3.0) * d1)
+    return ax, ay, az, phi
+
+
+@njit(cache=True, fastmath=True, error_model="numpy")
+def truncated_target_sums(xi, yi, zi, gcx, gcy, gcz, h, m_scaled, pbuf, pbuf32, n_p,
+                          length_p, nbuf, nbuf32, n_n, length, mass, box_size, inv_two_rs,
+                          cut2, table, table32):
+    """The particle and node sums, ``(pax, pay, paz, pphi, nax, nay, naz, nphi)`` per unit G,
+    of one target at (xi, yi, zi) (support ``h``, mass ``m_scaled`` in units of ``mass``):
+    each in float32 on the list scaled about the group's centre (gcx, gcy, gcz) where its
+    scale (``length_p``, ``length``) is > 0, else in float64 on the list itself."""
+    if length_p > 0.0:
+        inv_l = 1.0 / length_p
+        sax, say, saz, sphi = truncated_particle_sum32(
+            (xi - gcx) * inv_l, (yi - gcy) * inv_l, (zi - gcz) * inv_l, h * inv_l, m_scaled,
+            pbuf32, n_p, inv_two_rs * length_p, cut2 * inv_l * inv_l, table32)
+        pax, pay, paz, pphi = unscaled(sax, say, saz, sphi, mass, inv_l)
+    else:
+        pax, pay, paz, pphi = truncated_particle_sum(xi, yi, zi, h, pbuf, n_p, box_size,
+                                                     inv_two_rs, cut2, table)
+    if length > 0.0:
+        inv_l = 1.0 / length
+        sax, say, saz, sphi = truncated_node_sum32(
+            (xi - gcx) * inv_l, (yi - gcy) * inv_l, (zi - gcz) * inv_l, nbuf32, n_n,
+            inv_two_rs * length, cut2 * inv_l * inv_l, table32)
+        nax, nay, naz, nphi = unscaled(sax, say, saz, sphi, mass, inv_l)
+    else:
+        nax, nay, naz, nphi = truncated_node_sum(xi, yi, zi, nbuf, n_n, box_size, inv_two_rs,
+                                                 cut2, table)
+    return pax, pay, paz, pphi, nax, nay, naz, nphi
+
+
+#: The float32 short-range sums need every list entry imaged about its group's centre, which
+#: is each target's minimum image when r_cut + w + the group's half diagonal < L / 2 (w: half
+#: the diagonal of an accepted node, at most sqrt(3) r_cut / 2 since larger ones are opened);
+#: this factor of r_cut bounds r_cut + w.
+IMAGE_REACH = 1.0 + 0.5 * math.sqrt(3.0)
+
+
+@njit(cache=True, fastmath=True, error_model="numpy")
+def image_about(nbuf, n_n, gcx, gcy, gcz, box_size):
+    """Rows 0-2 of a node list (centres of mass) moved, in place, to their periodic images
+    nearest the group's centre (particles are imaged so when the list is built)."""
+    inv_box = 1.0 / box_size
+    for j in range(n_n):
+        nbuf[0, j] -= box_size * np.rint((nbuf[0, j] - gcx) * inv_box)
+    for j in range(n_n):
+        nbuf[1, j] -= box_size * np.rint((nbuf[1, j] - gcy) * inv_box)
+    for j in range(n_n):
+        nbuf[2, j] -= box_size * np.rint((nbuf[2, j] - gcz) * inv_box)
+
+
+@njit(cache=True, fastmath=True, error_model="numpy")
+def scale_traces(nbuf, nbuf32, n_n, factor):
+    """Row 10 (the trace T = sum m s^2) of a node list into float32, times ``factor`` (1 / (M
+    L^2) in the units of :func:`galsph.gravity.sums._scaled_nodes`)."""
+    for j in range(n_n):
+        nbuf32[10, j] = np.float32(nbuf[10, j] * factor)
 
 
 @njit(cache=True, parallel=True)

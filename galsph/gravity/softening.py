@@ -54,21 +54,27 @@ def softened_force_and_potential(r, h):
     h : float
         Spline support, 2.8 times the Plummer-equivalent softening (>= 0).
     """
-    if r >= h:
-        if r > 0.0:
-            return 1.0 / (r * r * r), -1.0 / r
-        return 0.0, 0.0
-    inv_h = 1.0 / h
+    # Branch-free (each form finite for every r, h >= 0; the one r / h selects is kept), so
+    # the loops calling it vectorise; the selected form's arithmetic is the branching one's.
+    newtonian = r >= h
+    r_pos = r if r > 0.0 else 1.0
+    f_newton = 1.0 / (r_pos * r_pos * r_pos) if r > 0.0 else 0.0
+    p_newton = -1.0 / r_pos if r > 0.0 else 0.0
+    inv_h = 1.0 / (h if h > 0.0 else 1.0)
     inv_h3 = inv_h * inv_h * inv_h
     u = r * inv_h
-    if u < 0.5:
-        return (inv_h3 * (10.666666666666667 + u * u * (32.0 * u - 38.4)),
-                inv_h * (-2.8 + u * u * (5.333333333333333 + u * u * (6.4 * u - 9.6))))
-    return (inv_h3 * (21.333333333333333 - 48.0 * u + 38.4 * u * u
-                      - 10.666666666666667 * u * u * u - 0.066666666666666667 / (u * u * u)),
-            inv_h * (-3.2 + 0.066666666666666667 / u
-                     + u * u * (10.666666666666667
-                                + u * (-16.0 + u * (9.6 - 2.1333333333333333 * u)))))
+    f_inner = inv_h3 * (10.666666666666667 + u * u * (32.0 * u - 38.4))
+    p_inner = inv_h * (-2.8 + u * u * (5.333333333333333 + u * u * (6.4 * u - 9.6)))
+    v = max(u, 0.5)
+    f_outer = inv_h3 * (21.333333333333333 - 48.0 * v + 38.4 * v * v
+                        - 10.666666666666667 * v * v * v - 0.066666666666666667 / (v * v * v))
+    p_outer = inv_h * (-3.2 + 0.066666666666666667 / v
+                       + v * v * (10.666666666666667
+                                  + v * (-16.0 + v * (9.6 - 2.1333333333333333 * v))))
+    inner = u < 0.5
+    f = f_newton if newtonian else (f_inner if inner else f_outer)
+    p = p_newton if newtonian else (p_inner if inner else p_outer)
+    return f, p
 
 
 # The tree walk's fast-math loop calls the two halves separately, each inlined with the other

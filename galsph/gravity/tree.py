@@ -33,7 +33,7 @@ Because d is measured to the group's box rather than to each target, every targe
 node at an opening angle no larger than the one tested: group walks are at least as accurate
 as per-particle walks at the same theta.
 
-Precision (isolated walk): the lists are built in float64, then each group's list is
+Precision: the lists are built in float64, then each group's list is
 rescaled (relative to the group's centre, in units of a length L and of the root's mass) and
 summed in float32, eight entries per AVX2 instruction instead of four (the softened
 particle sum branch-free): the node sum 0.68 against 1.52 ns per interaction in a
@@ -45,7 +45,8 @@ approximate reciprocal square root) -- against the tree's own RMS error of 5e-4.
 list float32 cannot hold safely takes the float64 sums: nodes spanning more than
 :data:`~galsph.gravity.sums.FLOAT32_RANGE` in distance, softening below
 1 / :data:`~galsph.gravity.sums.FLOAT32_SOFTENED` of the near region (close unsoftened
-encounters). TreePM's short range stays float64.
+encounters). TreePM's short range does the same (:mod:`galsph.gravity.shortrange`) where
+imaging a group's list about its centre gives every target's minimum image.
 
 Multipoles are monopole plus traceless quadrupole about the centre of mass, pairs softened
 with GADGET-2's spline; the list sums, in both precisions, are :mod:`galsph.gravity.sums`.
@@ -67,8 +68,8 @@ import numpy as np
 from numba import njit, prange
 
 from galsph.config import PARAMETERS
-from galsph.gravity.shortrange import (BOX_TRACE, node_boxes, truncated_node_sum,
-                                       truncated_particle_sum, truncation_table)
+from galsph.gravity.shortrange import (BOX_TRACE, IMAGE_REACH, image_about, node_boxes,
+                                       scale_traces, truncated_target_sums, truncation_table)
 from galsph.gravity.softening import SPLINE_SUPPORT_FACTOR, softened_potential
 from galsph.gravity.sums import (_node_sum, _node_sum32, _particle_sum, _particle_sum32,
                                  _scaled_nodes, _scaled_particles, unscaled)
@@ -85,6 +86,7 @@ GRAVITY_GROUP_SIZE = 32
 BOX_EXTENSION = 0.6
 #: c(u), s(u) of the short-range truncation (built once; :mod:`galsph.gravity.shortrange`).
 TRUNCATION_TABLE = truncation_table()
+TRUNCATION_TABLE32 = TRUNCATION_TABLE.astype(np.float32)
 
 
 @njit(cache=True)
@@ -330,7 +332,7 @@ def _interaction_list(records, links, positions, masses, softening, bx0, by0, bz
 @njit(cache=True, parallel=True)
 def _walk_groups(tree, records, links, group_first, group_count, active_slot, acc_old_tree,
                  criterion, theta, alpha, G, n_chunks, acc, pot, box_size, r_s, r_cut, boxes,
-                 table, float32_sums):
+                 table, table32, float32_sums):
     """Walk once per group, build its interaction list, evaluate it for its active targets.
 
     Results go to ``acc[slot]``, ``pot[slot]`` with ``slot = active_slot[tree position]``.
@@ -355,7 +357,7 @@ def _walk_groups(tree, records, links, group_first, group_count, active_slot, ac
     for chunk in prange(n_chunks):
         pbuf = np.empty((5, 1024))
         nbuf = np.empty((11, 512))
-        nbuf32 = np.empty((10, 512), dtype=np.float32)
+        nbuf32 = np.empty((11, 512), dtype=np.float32)
         pbuf32 = np.empty((5, 1024), dtype=np.float32)
         n_particle_interactions = 0
         n_node_interactions = 0
@@ -397,23 +399,32 @@ def _walk_groups(tree, records, links, group_first, group_count, active_slot, ac
             gcx = 0.5 * (bx0 + bx1)
             gcy = 0.5 * (by0 + by1)
             gcz = 0.5 * (bz0 + bz1)
-            length = 0.0
-            length_p = 0.0
-            if boxes is None and float32_sums:
+            length = length_p = 0.0  # float32 scales of the node and particle lists (0: none)
+            half_diagonal = 0.5 * np.sqrt((bx1 - bx0) ** 2 + (by1 - by0) ** 2
+                                          + (bz1 - bz0) ** 2)
+            # periodic: float32 only where the list imaged about the group's centre gives every
+            # target its minimum image (shortrange.IMAGE_REACH)
+            if float32_sums and (boxes is None
+                                 or IMAGE_REACH * r_cut + half_diagonal < 0.5 * box_size):
                 if pbuf32.shape[1] < n_p:
                     pbuf32 = np.empty((5, pbuf.shape[1]), dtype=np.float32)
-                half_diagonal = 0.5 * np.sqrt((bx1 - bx0) ** 2 + (by1 - by0) ** 2
-                                              + (bz1 - bz0) ** 2)
                 length_p = _scaled_particles(pbuf, n_p, gcx, gcy, gcz, half_diagonal, h_group,
                                              scale_m, pbuf32)
                 if nbuf32.shape[1] < n_n:
-                    nbuf32 = np.empty((10, nbuf.shape[1]), dtype=np.float32)
-                # every node lies in the root cell: a bound on the list's farthest distance
-                ux = abs(gcx - root_x) + root_reach
-                uy = abs(gcy - root_y) + root_reach
-                uz = abs(gcz - root_z) + root_reach
-                length = _scaled_nodes(nbuf, n_n, gcx, gcy, gcz, d2_min,
-                                       ux * ux + uy * uy + uz * uz, scale_m, nbuf32)
+                    nbuf32 = np.empty((11, nbuf.shape[1]), dtype=np.float32)
+                if boxes is None:
+                    # every node lies in the root cell: a bound on the list's farthest distance
+                    ux = abs(gcx - root_x) + root_reach
+                    uy = abs(gcy - root_y) + root_reach
+                    uz = abs(gcz - root_z) + root_reach
+                    r2_max = ux * ux + uy * uy + uz * uz
+                else:
+                    image_about(nbuf, n_n, gcx, gcy, gcz, box_size)
+                    r2_max = (half_diagonal + 2.0 * IMAGE_REACH * r_cut) ** 2
+                length = _scaled_nodes(nbuf, n_n, gcx, gcy, gcz, d2_min, r2_max, scale_m,
+                                       nbuf32)
+                if boxes is not None and length > 0.0:
+                    scale_traces(nbuf, nbuf32, n_n, 1.0 / (scale_m * length * length))
             n_particle_interactions += n_targets * (n_p + n_far - 1)
             n_node_interactions += n_targets * (n_n - n_far)
             # Evaluate the shared list for each active target of the group.
@@ -426,10 +437,10 @@ def _walk_groups(tree, records, links, group_first, group_count, active_slot, ac
                 zi = positions[k, 2]
                 hi_k = SPLINE_SUPPORT_FACTOR * softening[k]
                 if boxes is not None:
-                    pax, pay, paz, pphi = truncated_particle_sum(
-                        xi, yi, zi, hi_k, pbuf, n_p, box_size, inv_two_rs, cut2, table)
-                    nax, nay, naz, nphi = truncated_node_sum(
-                        xi, yi, zi, nbuf, n_n, box_size, inv_two_rs, cut2, table)
+                    pax, pay, paz, pphi, nax, nay, naz, nphi = truncated_target_sums(
+                        xi, yi, zi, gcx, gcy, gcz, hi_k, masses[k] / scale_m, pbuf, pbuf32,
+                        n_p, length_p, nbuf, nbuf32, n_n, length, scale_m, box_size,
+                        inv_two_rs, cut2, table, table32)
                 else:
                     if length_p > 0.0:
                         inv_l = 1.0 / length_p
@@ -515,9 +526,9 @@ def tree_gravity(tree, active, G, opening=None, theta=None, alpha=None, acc_old=
     r_s, r_cut : float
         With ``box_size``: the split scale and the cut (r_cut < L / 2).
     float32_sums : bool, optional
-        Isolated walk: sum the lists in float32 (default; module docstring); False sums them
-        in float64 as the periodic walk does (for ``scripts/bench_gravity.py``'s
-        comparison, and the tests).
+        Sum the lists in float32 where they can be (default; module docstring and
+        :mod:`galsph.gravity.shortrange`); False sums them in float64 (for the benchmarks'
+        comparisons, and the tests).
 
     Returns
     -------
@@ -544,9 +555,10 @@ def tree_gravity(tree, active, G, opening=None, theta=None, alpha=None, acc_old=
                              f"got {box_size!r}, {r_s!r}, {r_cut!r}")
         boxes = node_boxes(tree)
         table = TRUNCATION_TABLE
+        table32 = TRUNCATION_TABLE32
     else:
         box_size, r_s, r_cut = 1.0, 1.0, 0.0
-        boxes = table = None
+        boxes = table = table32 = None
     n = tree.order.shape[0]
     active = np.ascontiguousarray(active, dtype=np.int64)
     if active.ndim != 1 or (active.size and (active[0] < 0 or active[-1] >= n)):
@@ -580,7 +592,7 @@ def tree_gravity(tree, active, G, opening=None, theta=None, alpha=None, acc_old=
     n_particle, n_node = _walk_groups(tree, records, links, group_first, group_count,
                                       active_slot, acc_old_tree, criterion, theta, alpha,
                                       float(G), n_chunks, acc, pot, box_size, r_s, r_cut,
-                                      boxes, table, bool(float32_sums))
+                                      boxes, table, table32, bool(float32_sums))
     counts = {"particle_interactions": int(n_particle), "node_interactions": int(n_node),
               "groups": int(group_first.shape[0])}
     for name, value in first_counts.items():

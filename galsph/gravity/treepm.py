@@ -69,7 +69,7 @@ def mesh_scales(box_size, mesh_side_length, a_smooth, r_cut_max):
 
 def treepm_gravity(tree, active, G, box_size, mesh_side_length, a_smooth, r_cut_max,
                    mesh_interlacing=True, opening=None, theta=None, alpha=None, acc_old=None,
-                   workers=1):
+                   workers=1, float32_sums=True):
     """Periodic accelerations and potentials of the active particles (TreePM).
 
     Parameters
@@ -91,6 +91,9 @@ def treepm_gravity(tree, active, G, box_size, mesh_side_length, a_smooth, r_cut_
         geometric TreePM pass first (the same mesh).
     workers : int, optional
         Threads of the FFT.
+    float32_sums : bool, optional
+        The short-range walk's list sums in float32 where they can be (default;
+        :func:`galsph.gravity.tree.tree_gravity`); False: float64.
 
     Returns
     -------
@@ -111,7 +114,8 @@ def treepm_gravity(tree, active, G, box_size, mesh_side_length, a_smooth, r_cut_
                                       targets=slots, interlace=bool(mesh_interlacing))
     pot_mesh += G * (tree.masses[slots] / (math.sqrt(math.pi) * r_s)
                      + 4.0 * math.pi * r_s ** 2 * tree.masses.sum() / box_size ** 3)
-    short = {"box_size": box_size, "r_s": r_s, "r_cut": r_cut}
+    short = {"box_size": box_size, "r_s": r_s, "r_cut": r_cut,
+             "float32_sums": bool(float32_sums)}
     first_counts = {}
     if opening == "relative" and (acc_old is None or not np.all(np.asarray(acc_old) > 0)):
         acc_first, _, first_counts = tree_gravity(tree, active, G, opening="geometric",
