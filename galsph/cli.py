@@ -108,7 +108,7 @@ def command_run(args):
         # run, built again (so its clock starts after the helper), loads them
         print(f"galsph run: numba's cache lacks {len(cold)} of this run's kernels (first run "
               f"after an install or an upgrade): compiling them in a helper process first "
-              f"(~30 s, once) so that the run loads them from the cache", flush=True)
+              f"(~25 s on 2 cores, once) so that the run loads them from the cache", flush=True)
         del simulation
         compile_in_helper(args.ic, args.params, args.set)
         simulation = build()

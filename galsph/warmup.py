@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import subprocess
 import sys
 
@@ -55,21 +56,36 @@ def cold_kernels(simulation) -> list:
     return cold
 
 
-def helper_command(ic, parameter_file=None, overrides=()) -> list:
-    """The helper's command line for a run of ``ic`` with these parameters."""
+def helper_command(ic, parameter_file=None, overrides=(), reverse=False) -> list:
+    """The helper's command line for a run of ``ic`` with these parameters (``reverse``: its
+    stages in the opposite order, :func:`compile_in_helper`)."""
     command = [sys.executable, "-m", "galsph.warmup", str(ic)]
     if parameter_file:
         command += ["-p", str(parameter_file)]
     for override in overrides:
         command += ["-P", override]
+    if reverse:
+        command.append("--reverse")
     return command
 
 
 def compile_in_helper(ic, parameter_file=None, overrides=()) -> bool:
     """Run the helper; True when it succeeded. A failing helper is not an error: the run then
-    compiles its kernels itself and reports any problem of its inputs with its own messages."""
-    result = subprocess.run(helper_command(ic, parameter_file, overrides),
-                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    compiles its kernels itself and reports any problem of its inputs with its own messages.
+
+    numba compiles on one core, so on a machine with more a second helper takes the same
+    steps with the stages in the opposite order (e.g. the SPH passes before gravity): each
+    process compiles what the other has not reached yet and loads from the cache what it has
+    (numba writes its cache files atomically), and the first run's wait shrinks (measured in
+    docs/performance.md). Only the first helper's outcome counts."""
+    quiet = {"stdout": subprocess.DEVNULL, "stderr": subprocess.DEVNULL}
+    second = None
+    if (os.cpu_count() or 1) > 1:
+        second = subprocess.Popen(helper_command(ic, parameter_file, overrides, reverse=True),
+                                  **quiet)
+    result = subprocess.run(helper_command(ic, parameter_file, overrides), **quiet)
+    if second is not None:
+        second.wait()
     return result.returncode == 0
 
 
@@ -80,11 +96,15 @@ def main(argv=None) -> int:
     parser.add_argument("ic")
     parser.add_argument("-p", "--params", default=None)
     parser.add_argument("-P", "--set", action="append", default=[])
+    parser.add_argument("--reverse", action="store_true",
+                        help="compute the stages in the opposite order (the second helper)")
     args = parser.parse_args(argv)
     from galsph.simulation import Simulation
 
     simulation = Simulation.from_ic(args.ic, parameter_file=args.params, overrides=args.set,
                                     verbose=False)
+    if args.reverse:
+        simulation.stages.reverse()
     simulation.start()
     for _ in range(STEPS):
         if simulation.timeline.finished:

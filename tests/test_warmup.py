@@ -54,8 +54,32 @@ def test_run_starts_the_helper_only_on_a_cold_cache(ics, tmp_path, monkeypatch, 
     assert (tmp_path / "out" / "statistics.txt").exists()
 
 
-def test_helper_takes_the_first_steps_and_writes_nothing(ics, tmp_path):
-    command = warmup.helper_command(ics["evrard"], None, ["TimeIntegration:time_end:0.05"])
+@pytest.mark.parametrize("reverse", [False, True], ids=["in order", "stages reversed"])
+def test_helper_takes_the_first_steps_and_writes_nothing(ics, tmp_path, reverse):
+    command = warmup.helper_command(ics["evrard"], None, ["TimeIntegration:time_end:0.05"],
+                                    reverse=reverse)
+    assert ("--reverse" in command) == reverse
     result = subprocess.run(command, capture_output=True, text=True, cwd=tmp_path)
     assert result.returncode == 0, result.stderr
     assert list(tmp_path.iterdir()) == []
+
+
+def test_a_second_helper_runs_beside_the_first_on_several_cores(ics, monkeypatch):
+    started = []
+
+    class Process:
+        def __init__(self, command, **kwargs):
+            started.append(command)
+            self.returncode = 0
+
+        def wait(self):
+            return 0
+
+    monkeypatch.setattr(warmup.subprocess, "Popen", Process)
+    monkeypatch.setattr(warmup.subprocess, "run", Process)
+    for cores, helpers in ((4, 2), (1, 1)):
+        started.clear()
+        monkeypatch.setattr(warmup.os, "cpu_count", lambda: cores)
+        assert warmup.compile_in_helper(ics["evrard"])
+        assert len(started) == helpers
+        assert sum("--reverse" in command for command in started) == helpers - 1
