@@ -17,8 +17,8 @@ from galsph.gravity import accelerations, gravity, potentials
 from galsph.gravity.mesh import mesh_gravity
 from galsph.gravity.shortrange import (TABLE_STEPS_PER_UNIT, truncated_node_sum,
                                        truncation_functions, truncation_table)
-from galsph.gravity.sums import _node_sum
-from galsph.gravity.tree import TRUNCATION_TABLE, tree_gravity
+from galsph.gravity.sums import _node_sum, truncation_functions32
+from galsph.gravity.tree import TRUNCATION_TABLE, TRUNCATION_TABLE32, tree_gravity
 from galsph.gravity.treepm import mesh_scales, treepm_gravity
 from galsph.references.ewald import SIMPLE_CUBIC_POTENTIAL, ewald_gravity
 from galsph.scenes.plummer import clumps_in_periodic_box
@@ -44,6 +44,19 @@ def test_truncation_table_matches_erfc_and_ends_in_zeros():
     assert np.abs(s - 2.0 / math.sqrt(math.pi) * u * np.exp(-u * u)).max() < 6e-7
     assert truncation_functions(TRUNCATION_TABLE, 1e6) == (0.0, 0.0)
     assert truncation_table().shape == (8 * TABLE_STEPS_PER_UNIT + 2, 2)
+
+
+def test_float32_table_lookup_follows_the_float64_one():
+    # sums.truncation_functions32 reads the float32 copy of the same table (its steps per unit
+    # written as 1024 there): measured 6.5e-8 and 5.4e-8 at most, float32's resolution of
+    # the index (u 1024 up to 8192: 2^-11 of a step) and of the values
+    u = np.linspace(0.0, 7.9, 20001)
+    c64, s64 = np.array([truncation_functions(TRUNCATION_TABLE, x) for x in u]).T
+    c32, s32 = np.array([truncation_functions32(TRUNCATION_TABLE32, np.float32(x))
+                         for x in u]).T
+    print(f"float32 lookup: {np.abs(c32 - c64).max():.2e} {np.abs(s32 - s64).max():.2e}")
+    assert np.abs(c32 - c64).max() < 2e-7
+    assert np.abs(s32 - s64).max() < 1.6e-7
 
 
 def node_buffer(points, masses):

@@ -53,7 +53,8 @@ the factors, far under the mesh's ~3e-3), as GADGET-2 tabulates its factors. The
 at u = 8 (erfc(8) = 1e-29) with zeros, so list entries beyond the cut read zero.
 
 Precision: as the isolated walk (:mod:`galsph.gravity.tree`), each group's list is summed
-in float32 (:func:`truncated_particle_sum32`, :func:`truncated_node_sum32`: twice the
+in float32 (:func:`galsph.gravity.sums._particle_sum32` with the table,
+:func:`truncated_node_sum32`: twice the
 entries per vector instruction, the table as float32), after imaging it about the group's centre, which
 is every target's minimum image while r_cut + w + the group's half diagonal < L / 2
 (:data:`IMAGE_REACH`), so the sums need no image per pair; lists that fail this or the
@@ -84,7 +85,7 @@ import numpy as np
 from numba import njit, prange
 
 from galsph.gravity.softening import softened_force_factor, softened_potential
-from galsph.gravity.sums import unscaled
+from galsph.gravity.sums import _particle_sum32, truncation_functions32, unscaled
 
 TWO_OVER_SQRT_PI = 2.0 / math.sqrt(math.pi)
 
@@ -218,92 +219,6 @@ def truncated_node_sum(xi, yi, zi, nbuf, n_n, box_size, inv_two_rs, cut2, table)
 
 
 @njit(cache=True, fastmath=True, error_model="numpy")
-def truncation_functions32(table32, u):
-    """:func:`truncation_functions` in float32 (``table32``: the table as float32, ``u`` a
-    float32)."""
-    x = min(u * np.float32(TABLE_STEPS_PER_UNIT), np.float32(table32.shape[0] - 2))
-    k = int(x)
-    f = x - np.float32(k)
-    return (table32[k, 0] + f * (table32[k + 1, 0] - table32[k, 0]),
-            table32[k, 1] + f * (table32[k + 1, 1] - table32[k, 1]))
-
-
-@njit(cache=True, fastmath=True, error_model="numpy")
-def truncated_particle_sum32(xi, yi, zi, hi, mi, pbuf32, n_p, inv_two_rs, cut2, table32):
-    """:func:`truncated_particle_sum` in float32 on a list scaled by
-    :func:`galsph.gravity.sums._scaled_particles` from one imaged about the group's centre
-    (so no minimum image per pair), at the scaled target; ``inv_two_rs`` and ``cut2`` in the
-    same units; returns float32 sums in them. The spline as in
-    :func:`galsph.gravity.sums._particle_sum32` (branch-free; its self-term treatment: erfc(0)
-    = 1, so a pair at r = 0 has the Newtonian self term)."""
-    x = np.float32(xi)
-    y = np.float32(yi)
-    z = np.float32(zi)
-    h_i = np.float32(hi)
-    inv_2rs = np.float32(inv_two_rs)
-    cut = np.float32(cut2)
-    ax = np.float32(0.0)
-    ay = np.float32(0.0)
-    az = np.float32(0.0)
-    phi = np.float32(0.0)
-    px = pbuf32[0]
-    py = pbuf32[1]
-    pz = pbuf32[2]
-    pm = pbuf32[3]
-    ph = pbuf32[4]
-    one = np.float32(1.0)
-    half = np.float32(0.5)
-    zero = np.float32(0.0)
-    coincident = np.float32(0.0)
-    n_apart = np.float32(0.0)
-    for j in range(n_p):
-        dx = x - px[j]
-        dy = y - py[j]
-        dz = z - pz[j]
-        r2 = dx * dx + dy * dy + dz * dz
-        r = np.sqrt(r2)
-        h = max(h_i, ph[j])
-        inv_h = one / h
-        u = r * inv_h
-        u2 = u * u
-        f_in = np.float32(10.666666666666667) + u2 * (np.float32(32.0) * u
-                                                    - np.float32(38.4))
-        p_in = np.float32(-2.8) + u2 * (np.float32(5.333333333333333)
-                                        + u2 * (np.float32(6.4) * u - np.float32(9.6)))
-        v = max(u, half)
-        inv_v = one / v
-        f_out = (np.float32(21.333333333333333)
-                 + v * (np.float32(-48.0) + v * (np.float32(38.4)
-                                                 - np.float32(10.666666666666667) * v))
-                 - np.float32(0.066666666666666667) * inv_v * inv_v * inv_v)
-        p_out = (np.float32(-3.2) + np.float32(0.066666666666666667) * inv_v
-                 + v * v * (np.float32(10.666666666666667)
-                            + v * (np.float32(-16.0) + v * (np.float32(9.6)
-                                                            - np.float32(2.1333333333333333) * v))))
-        inv_u = one / max(u, one)
-        f = f_in if u < half else (f_out if u < one else inv_u * inv_u * inv_u)
-        p = p_in if u < half else (p_out if u < one else -inv_u)
-        inside = np.float32(r2 <= cut)
-        c, s = truncation_functions32(table32, r * inv_2rs)
-        c = c * inside
-        s = s * inside
-        inv_h2 = inv_h * inv_h
-        mf = pm[j] * f * inv_h2 * inv_h * (c + s)
-        ax -= mf * dx
-        ay -= mf * dy
-        az -= mf * dz
-        weight = pm[j] * inv_h
-        apart = r2 == zero
-        phi += (zero if apart else weight * c) * p
-        coincident += weight if apart else zero
-        n_apart += one if apart else zero
-    if n_apart > np.float32(1.5):
-        # coincident particles: phi(0, h) = -2.8 / h each, erfc(0) = 1; the target's removed
-        phi += np.float32(-2.8) * (coincident - np.float32(mi) * (one / h_i))
-    return ax, ay, az, phi
-
-
-@njit(cache=True, fastmath=True, error_model="numpy")
 def truncated_node_sum32(xi, yi, zi, nbuf32, n_n, inv_two_rs, cut2, table32):
     """:func:`truncated_node_sum` in float32 on a list scaled by
     :func:`galsph.gravity.sums._scaled_nodes` from one imaged about the group's centre (row
@@ -378,7 +293,7 @@ def truncated_target_sums(xi, yi, zi, gcx, gcy, gcz, h, m_scaled, pbuf, pbuf32, 
     scale (``length_p``, ``length``) is > 0, else in float64 on the list itself."""
     if length_p > 0.0:
         inv_l = 1.0 / length_p
-        sax, say, saz, sphi = truncated_particle_sum32(
+        sax, say, saz, sphi = _particle_sum32(
             (xi - gcx) * inv_l, (yi - gcy) * inv_l, (zi - gcz) * inv_l, h * inv_l, m_scaled,
             pbuf32, n_p, inv_two_rs * length_p, cut2 * inv_l * inv_l, table32)
         pax, pay, paz, pphi = unscaled(sax, say, saz, sphi, mass, inv_l)

@@ -94,7 +94,46 @@ def _scaled_particles(pbuf, n_p, gcx, gcy, gcz, half_diagonal, h_group, mass, pb
 
 
 @njit(cache=True, fastmath=True, error_model="numpy")
-def _particle_sum32(xi, yi, zi, hi, mi, pbuf32, n_p):
+def spline32(u):
+    """The softened pair's force factor and potential in float32, per unit h^-3 and h^-1, at
+    u = r / h (float32): ``softening.py``'s spline pieces in Horner form and the Newtonian
+    1 / u^3, -1 / u beyond u = 1, all evaluated (each finite for every u) and the one u selects
+    kept, so the loops calling it vectorise (a plain function: LLVM inlines it)."""
+    one = np.float32(1.0)
+    half = np.float32(0.5)
+    u2 = u * u
+    f_in = np.float32(10.666666666666667) + u2 * (np.float32(32.0) * u - np.float32(38.4))
+    p_in = np.float32(-2.8) + u2 * (np.float32(5.333333333333333)
+                                    + u2 * (np.float32(6.4) * u - np.float32(9.6)))
+    v = max(u, half)
+    inv_v = one / v
+    f_out = (np.float32(21.333333333333333)
+             + v * (np.float32(-48.0) + v * (np.float32(38.4)
+                                             - np.float32(10.666666666666667) * v))
+             - np.float32(0.066666666666666667) * inv_v * inv_v * inv_v)
+    p_out = (np.float32(-3.2) + np.float32(0.066666666666666667) * inv_v
+             + v * v * (np.float32(10.666666666666667)
+                        + v * (np.float32(-16.0) + v * (np.float32(9.6)
+                                                        - np.float32(2.1333333333333333) * v))))
+    inv_u = one / max(u, one)
+    f = f_in if u < half else (f_out if u < one else inv_u * inv_u * inv_u)
+    p = p_in if u < half else (p_out if u < one else -inv_u)
+    return f, p
+
+
+@njit(cache=True, fastmath=True, error_model="numpy")
+def truncation_functions32(table32, u):
+    """:func:`galsph.gravity.shortrange.truncation_functions` in float32 (``table32``: its
+    table as float32, 1024 steps per unit u; ``u`` a float32)."""
+    x = min(u * np.float32(1024.0), np.float32(table32.shape[0] - 2))
+    k = int(x)
+    f = x - np.float32(k)
+    return (table32[k, 0] + f * (table32[k + 1, 0] - table32[k, 0]),
+            table32[k, 1] + f * (table32[k + 1, 1] - table32[k, 1]))
+
+
+@njit(cache=True, fastmath=True, error_model="numpy")
+def _particle_sum32(xi, yi, zi, hi, mi, pbuf32, n_p, inv_two_rs=1.0, cut2=0.0, table32=None):
     """:func:`_particle_sum` in float32 and without branches (every pair evaluates the
     spline's two pieces and the Newtonian form and keeps the one its u = r / h selects, so
     the loop vectorises), on the list of :func:`_scaled_particles` at the scaled target;
@@ -102,7 +141,12 @@ def _particle_sum32(xi, yi, zi, hi, mi, pbuf32, n_p):
     ``mi``, and any coincident particle) are summed apart and only used when there is more
     than one (the target's own m_i phi(0, h_i) then removed from that sum): removed from the
     total, the self term (often larger than the rest) would leave float32's rounding of it
-    (measured 5e-6 of a pair's potential)."""
+    (measured 5e-6 of a pair's potential).
+
+    With ``table32`` (TreePM's short range, :mod:`galsph.gravity.shortrange`; None is pruned
+    when numba compiles): each pair's force times erfc(u) + (2u / sqrt(pi)) exp(-u^2) and its
+    potential times erfc(u), u = r * ``inv_two_rs``, 0 beyond r^2 = ``cut2`` (units of the
+    scaled list; erfc(0) = 1, so the self-term treatment holds)."""
     x = np.float32(xi)
     y = np.float32(yi)
     z = np.float32(zi)
@@ -117,8 +161,9 @@ def _particle_sum32(xi, yi, zi, hi, mi, pbuf32, n_p):
     pm = pbuf32[3]
     ph = pbuf32[4]
     one = np.float32(1.0)
-    half = np.float32(0.5)
     zero = np.float32(0.0)
+    inv_2rs = np.float32(inv_two_rs)
+    cut = np.float32(cut2)
     coincident = np.float32(0.0)
     n_apart = np.float32(0.0)
     for j in range(n_p):
@@ -129,28 +174,14 @@ def _particle_sum32(xi, yi, zi, hi, mi, pbuf32, n_p):
         r = np.sqrt(r2)
         h = max(h_i, ph[j])
         inv_h = one / h
-        u = r * inv_h
-        # the spline's pieces (softening.py, in Horner form), each finite for every u
-        u2 = u * u
-        f_in = np.float32(10.666666666666667) + u2 * (np.float32(32.0) * u
-                                                    - np.float32(38.4))
-        p_in = np.float32(-2.8) + u2 * (np.float32(5.333333333333333)
-                                        + u2 * (np.float32(6.4) * u - np.float32(9.6)))
-        v = max(u, half)
-        inv_v = one / v
-        f_out = (np.float32(21.333333333333333)
-                 + v * (np.float32(-48.0) + v * (np.float32(38.4)
-                                                 - np.float32(10.666666666666667) * v))
-                 - np.float32(0.066666666666666667) * inv_v * inv_v * inv_v)
-        p_out = (np.float32(-3.2) + np.float32(0.066666666666666667) * inv_v
-                 + v * v * (np.float32(10.666666666666667)
-                            + v * (np.float32(-16.0) + v * (np.float32(9.6)
-                                                            - np.float32(2.1333333333333333) * v))))
-        inv_u = one / max(u, one)
-        f_newton = inv_u * inv_u * inv_u
-        p_newton = -inv_u
-        f = f_in if u < half else (f_out if u < one else f_newton)
-        p = p_in if u < half else (p_out if u < one else p_newton)
+        f, p = spline32(r * inv_h)
+        if table32 is not None:
+            # zero beyond the cut, by a factor (a conditional here stops the loop vectorising)
+            inside = np.float32(r2 <= cut)
+            c, s = truncation_functions32(table32, r * inv_2rs)
+            c = c * inside
+            f = f * (c + s * inside)
+            p = p * c
         inv_h2 = inv_h * inv_h
         mf = pm[j] * f * inv_h2 * inv_h
         ax -= mf * dx
