@@ -53,16 +53,16 @@ the factors, far under the mesh's ~3e-3), as GADGET-2 tabulates its factors. The
 at u = 8 (erfc(8) = 1e-29) with zeros, so list entries beyond the cut read zero.
 
 Precision: as the isolated walk (:mod:`galsph.gravity.tree`), each group's list is summed
-in float32 (:func:`galsph.gravity.sums._particle_sum32` with the table,
-:func:`truncated_node_sum32`: twice the
-entries per vector instruction, the table as float32), after imaging it about the group's centre, which
-is every target's minimum image while r_cut + w + the group's half diagonal < L / 2
-(:data:`IMAGE_REACH`), so the sums need no image per pair; lists that fail this or the
-isolated walk's float32 range tests take the float64 sums above. Measured on 2 cores, clustered
-box of 1e5 (``scripts/bench_periodic.py``): the walk 0.39-0.42 -> 0.25 s, |a| changed by RMS
-2.7e-7 (largest 1.2e-5) against TreePM's RMS error of 1.6e-3 against Ewald. A conditional
-inside these loops (the cut, the table lookup as an inlined helper) kept them scalar: the cut
-is a factor of 0 or 1, the lookup a plain function LLVM inlines.
+in float32 (:func:`galsph.gravity.sums._particle_sum32` with the table arguments,
+:func:`truncated_node_sum32`: twice the entries per vector instruction, the table as
+float32), after imaging it about the group's centre, which is every target's minimum image
+while r_cut + w + the group's half diagonal < L / 2 (:data:`IMAGE_REACH`), so the sums need
+no image per pair; lists that fail this or the isolated walk's float32 range tests take the
+float64 sums above. Measured on 2 cores, clustered box of 1e5 (``scripts/bench_periodic.py``):
+the walk 0.418 -> 0.276 s, |a| changed by RMS 2.7e-7 (largest 1.2e-5) against TreePM's RMS
+error of 1.6e-3 against Ewald. Conditionals inside these loops (the cut, the table lookup as
+an ``inline="always"`` helper, the spline's branches) kept them scalar: the cut is now a
+factor of 0 or 1 (float32) or a select (float64), the lookup a plain function LLVM inlines.
 
 numba's disk cache does not see a change here from the walk that inlines these sums
 (:func:`galsph.gravity.tree._walk_groups` is cached by ``tree.py``'s own date): after editing
@@ -222,7 +222,7 @@ def truncated_node_sum(xi, yi, zi, nbuf, n_n, box_size, inv_two_rs, cut2, table)
 def truncated_node_sum32(xi, yi, zi, nbuf32, n_n, inv_two_rs, cut2, table32):
     """:func:`truncated_node_sum` in float32 on a list scaled by
     :func:`galsph.gravity.sums._scaled_nodes` from one imaged about the group's centre (row
-    10, the trace T, scaled by :func:`scaled_traces`), at the scaled target; returns float32
+    10, the trace T, scaled by :func:`scale_traces`), at the scaled target; returns float32
     sums in those units. The powers of 1 / r are formed as in
     :func:`galsph.gravity.sums._node_sum32`, inside float32's range."""
     x = np.float32(xi)

@@ -19,7 +19,9 @@ a length L and a mass) and sum 8 entries per AVX2 instruction instead of 4; they
 float64 sums' formulas (numba promotes float32 times a literal to float64, so one generic
 source would not stay float32, and the float64 path keeps its bits), and tests tie each to
 its original (``tests/test_gravity.py``). Lists float32 cannot hold safely take the float64
-sums (:data:`FLOAT32_RANGE`, :data:`FLOAT32_SOFTENED`).
+sums (:data:`FLOAT32_RANGE`, :data:`FLOAT32_SOFTENED`). The float32 particle sum also serves
+TreePM's short range (:mod:`galsph.gravity.shortrange`): given the float32 erfc table, it
+truncates each pair.
 
 Parameters read: none.
 """
