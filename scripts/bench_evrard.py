@@ -48,6 +48,13 @@ def run_one(n, directory):
     begin = time.perf_counter()
     sim.run()
     wall = time.perf_counter() - begin
+    if not sim.timeline.finished:
+        # stopped early (e.g. SIGTERM from ``timeout``: the run keeps its state and returns)
+        print(f"N = {made.particles.n}: stopped at t = {sim.timeline.time:.4g} after "
+              f"{wall:.1f} s ({sim.step_count} steps); peak RSS {peak_rss_gib():.2f} GiB",
+              flush=True)
+        print(sim.timers.table(), flush=True)
+        sys.exit(1)
     result = evrard.compare(out)
     return made.particles.n, wall, sim.step_count, result, sim.timers
 

@@ -151,3 +151,18 @@ def test_wrap_into_box_reports_the_coordinates_it_moved():
     np.testing.assert_allclose(x, [[0.5, 0.5, 0.5], [0.25, 0.5, 0.5], [0.5, 1.5, 0.5],
                                    [0.5, 0.5, 0.999]])
     assert wrap_into_box(x, box) == 0
+
+
+def test_coordinate_bounds_are_numpy_min_and_max():
+    # the tree build's bounding box: one parallel pass in chunks, exact, NaN as numpy's
+    from galsph.tree.build import coordinate_bounds
+    rng = np.random.default_rng(7)
+    for n in (1, 2, 63, 64, 65, 10007):
+        points = rng.standard_normal((n, 3))
+        low, high = coordinate_bounds(points)
+        np.testing.assert_array_equal(low, points.min(axis=0))
+        np.testing.assert_array_equal(high, points.max(axis=0))
+    points[5, 1] = np.nan
+    low, high = coordinate_bounds(points)
+    np.testing.assert_array_equal(low, points.min(axis=0))  # NaN on that axis only
+    assert np.isnan(low[1]) and np.isnan(high[1]) and np.isfinite(low[[0, 2]]).all()

@@ -132,33 +132,37 @@ def _compact_bits(v):
 def coordinate_bounds(positions):
     """``(low, high)``: the smallest and largest coordinate on each axis of an (N, 3) array, NaN
     on an axis holding one (as numpy's ``min(axis=0)``), in one parallel pass (numpy's strided
-    reductions took 43 ms at N = 1e6, a fifth of a tree build)."""
+    reductions took 43 ms at N = 1e6, a fifth of a tree build). Plain loops throughout: array
+    methods here cost seconds of numba compile for a first run."""
     n = positions.shape[0]
     n_chunks = min(n, 64)
-    part_low = np.empty((n_chunks, 3))
-    part_high = np.empty((n_chunks, 3))
-    nans = np.zeros((n_chunks, 3), dtype=np.int64)
+    part = np.empty((n_chunks, 9))  # per chunk: low, high and NaN count on each axis
     for chunk in prange(n_chunks):
         start = chunk * n // n_chunks
         stop = (chunk + 1) * n // n_chunks
         for d in range(3):
             low = np.inf
             high = -np.inf
-            bad = 0
+            bad = 0.0
             for k in range(start, stop):
                 x = positions[k, d]
                 low = min(low, x)
                 high = max(high, x)
                 bad += x != x
-            part_low[chunk, d] = low
-            part_high[chunk, d] = high
-            nans[chunk, d] = bad
+            part[chunk, d] = low
+            part[chunk, 3 + d] = high
+            part[chunk, 6 + d] = bad
     low = np.empty(3)
     high = np.empty(3)
     for d in range(3):
-        low[d] = part_low[:, d].min()
-        high[d] = part_high[:, d].max()
-        if nans[:, d].sum() > 0:
+        low[d] = np.inf
+        high[d] = -np.inf
+        bad = 0.0
+        for chunk in range(n_chunks):
+            low[d] = min(low[d], part[chunk, d])
+            high[d] = max(high[d], part[chunk, 3 + d])
+            bad += part[chunk, 6 + d]
+        if bad > 0.0:
             low[d] = np.nan
             high[d] = np.nan
     return low, high
