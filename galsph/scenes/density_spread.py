@@ -31,8 +31,11 @@ diffuse sphere's), ``dt_max`` 0.01; ``Statistics: delta_time`` 0.01; ``Snapshots
 0.1; ``TimeIntegration: eta`` 0.00625, a quarter of the code's default (the diffuse particles'
 own criterion asks for ~0.01). Why eta / 4: with 0.025 the clump gets only ~12 steps per
 crossing time and the run loses 1.9e-2 of its energy (measured); with 0.00625, 2.3e-3 (5158
-steps in 8 s, smallest step 2.0e-5, bin spread 9; the clump's half-mass radius changes by 3.5 %,
-its two-body relaxation at 182 particles over 130 crossing times).
+steps in 8 s, smallest step 2.0e-5, bin spread 9; the clump's half-mass radius changed by 3.5 %
+when this was written, its two-body relaxation at 182 particles over 130 crossing times). That
+change is one realisation of a chaotic, relaxing clump: measured later (issue 16's fourth
+session) it scatters between 0.93 and 1.23 of the start over seeds 0-3 and float32 or float64
+tree sums, so the slow test's bound of 10.5 % fails for some of them (docs/performance.md).
 
 Comparison (:func:`compare`): ``energy_error_max`` (statistics.txt), the clump's half-mass radius
 at the end over its start (the clump must stay in equilibrium), the bin spread and the smallest
