@@ -85,7 +85,8 @@ import numpy as np
 from numba import njit, prange
 
 from galsph.gravity.softening import softened_force_factor, softened_potential
-from galsph.gravity.sums import _particle_sum32, truncation_functions32, unscaled
+from galsph.gravity.sums import (_node_sum, _node_sum32, _particle_sum, _particle_sum32,
+                                 truncation_functions32, unscaled)
 
 TWO_OVER_SQRT_PI = 2.0 / math.sqrt(math.pi)
 
@@ -283,29 +284,43 @@ def truncated_node_sum32(xi, yi, zi, nbuf32, n_n, inv_two_rs, cut2, table32):
     return ax, ay, az, phi
 
 
-@njit(cache=True, fastmath=True, error_model="numpy")
-def truncated_target_sums(xi, yi, zi, gcx, gcy, gcz, h, m_scaled, pbuf, pbuf32, n_p,
-                          length_p, nbuf, nbuf32, n_n, length, mass, box_size, inv_two_rs,
-                          cut2, table, table32):
-    """The particle and node sums, ``(pax, pay, paz, pphi, nax, nay, naz, nphi)`` per unit G,
-    of one target at (xi, yi, zi) (support ``h``, mass ``m_scaled`` in units of ``mass``):
-    each in float32 on the list scaled about the group's centre (gcx, gcy, gcz) where its
-    scale (``length_p``, ``length``) is > 0, else in float64 on the list itself."""
+@njit(cache=True)
+def target_sums(xi, yi, zi, gcx, gcy, gcz, h, m_scaled, pbuf, pbuf32, n_p, length_p, nbuf,
+                nbuf32, n_n, length, mass, box_size, inv_two_rs, cut2, table, table32):
+    """The particle and node sums ``(pax, pay, paz, pphi, nax, nay, naz, nphi)`` per unit G of
+    one target at (xi, yi, zi) (support ``h``, mass ``m_scaled`` in units of ``mass``): each
+    in float32 on its list scaled about the group's centre (gcx, gcy, gcz) where that list's
+    scale (``length_p``, ``length``) is > 0, else in float64 on the list itself. ``table``
+    None: isolated (:mod:`galsph.gravity.sums`); else TreePM's short range, erfc-truncated
+    (this module). None is pruned when numba compiles; here rather than in ``sums.py`` because
+    it calls both modules' sums."""
     if length_p > 0.0:
         inv_l = 1.0 / length_p
-        sax, say, saz, sphi = _particle_sum32(
-            (xi - gcx) * inv_l, (yi - gcy) * inv_l, (zi - gcz) * inv_l, h * inv_l, m_scaled,
-            pbuf32, n_p, inv_two_rs * length_p, cut2 * inv_l * inv_l, table32)
+        rx, ry, rz = (xi - gcx) * inv_l, (yi - gcy) * inv_l, (zi - gcz) * inv_l
+        if table is None:
+            sax, say, saz, sphi = _particle_sum32(rx, ry, rz, h * inv_l, m_scaled, pbuf32, n_p)
+        else:
+            sax, say, saz, sphi = _particle_sum32(rx, ry, rz, h * inv_l, m_scaled, pbuf32, n_p,
+                                                  inv_two_rs * length_p,
+                                                  cut2 * inv_l * inv_l, table32)
         pax, pay, paz, pphi = unscaled(sax, say, saz, sphi, mass, inv_l)
+    elif table is None:
+        pax, pay, paz, pphi = _particle_sum(xi, yi, zi, h, pbuf, n_p)
     else:
         pax, pay, paz, pphi = truncated_particle_sum(xi, yi, zi, h, pbuf, n_p, box_size,
                                                      inv_two_rs, cut2, table)
     if length > 0.0:
         inv_l = 1.0 / length
-        sax, say, saz, sphi = truncated_node_sum32(
-            (xi - gcx) * inv_l, (yi - gcy) * inv_l, (zi - gcz) * inv_l, nbuf32, n_n,
-            inv_two_rs * length, cut2 * inv_l * inv_l, table32)
+        rx, ry, rz = (xi - gcx) * inv_l, (yi - gcy) * inv_l, (zi - gcz) * inv_l
+        if table is None:
+            sax, say, saz, sphi = _node_sum32(rx, ry, rz, nbuf32, n_n)
+        else:
+            sax, say, saz, sphi = truncated_node_sum32(rx, ry, rz, nbuf32, n_n,
+                                                       inv_two_rs * length,
+                                                       cut2 * inv_l * inv_l, table32)
         nax, nay, naz, nphi = unscaled(sax, say, saz, sphi, mass, inv_l)
+    elif table is None:
+        nax, nay, naz, nphi = _node_sum(xi, yi, zi, nbuf, n_n)
     else:
         nax, nay, naz, nphi = truncated_node_sum(xi, yi, zi, nbuf, n_n, box_size, inv_two_rs,
                                                  cut2, table)

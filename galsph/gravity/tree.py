@@ -69,10 +69,9 @@ from numba import njit, prange
 
 from galsph.config import PARAMETERS
 from galsph.gravity.shortrange import (BOX_TRACE, IMAGE_REACH, image_about, node_boxes,
-                                       scale_traces, truncated_target_sums, truncation_table)
+                                       scale_traces, target_sums, truncation_table)
 from galsph.gravity.softening import SPLINE_SUPPORT_FACTOR, softened_potential
-from galsph.gravity.sums import (_node_sum, _node_sum32, _particle_sum, _particle_sum32,
-                                 _scaled_nodes, _scaled_particles, unscaled)
+from galsph.gravity.sums import _scaled_nodes, _scaled_particles
 from galsph.tree.build import target_prefix
 
 OPENING_CRITERIA = {"geometric": 0, "relative": 1}
@@ -419,6 +418,7 @@ def _walk_groups(tree, records, links, group_first, group_count, active_slot, ac
                     uz = abs(gcz - root_z) + root_reach
                     r2_max = ux * ux + uy * uy + uz * uz
                 else:
+                    # in place: the float64 fallback's per-pair minimum image is unchanged by it
                     image_about(nbuf, n_n, gcx, gcy, gcz, box_size)
                     r2_max = (half_diagonal + 2.0 * IMAGE_REACH * r_cut) ** 2
                 length = _scaled_nodes(nbuf, n_n, gcx, gcy, gcz, d2_min, r2_max, scale_m,
@@ -436,29 +436,10 @@ def _walk_groups(tree, records, links, group_first, group_count, active_slot, ac
                 yi = positions[k, 1]
                 zi = positions[k, 2]
                 hi_k = SPLINE_SUPPORT_FACTOR * softening[k]
-                if boxes is not None:
-                    pax, pay, paz, pphi, nax, nay, naz, nphi = truncated_target_sums(
-                        xi, yi, zi, gcx, gcy, gcz, hi_k, masses[k] / scale_m, pbuf, pbuf32,
-                        n_p, length_p, nbuf, nbuf32, n_n, length, scale_m, box_size,
-                        inv_two_rs, cut2, table, table32)
-                else:
-                    if length_p > 0.0:
-                        inv_l = 1.0 / length_p
-                        sax, say, saz, sphi = _particle_sum32((xi - gcx) * inv_l,
-                                                              (yi - gcy) * inv_l,
-                                                              (zi - gcz) * inv_l, hi_k * inv_l,
-                                                              masses[k] / scale_m, pbuf32, n_p)
-                        pax, pay, paz, pphi = unscaled(sax, say, saz, sphi, scale_m, inv_l)
-                    else:
-                        pax, pay, paz, pphi = _particle_sum(xi, yi, zi, hi_k, pbuf, n_p)
-                    if length > 0.0:
-                        inv_l = 1.0 / length
-                        sax, say, saz, sphi = _node_sum32((xi - gcx) * inv_l,
-                                                          (yi - gcy) * inv_l,
-                                                          (zi - gcz) * inv_l, nbuf32, n_n)
-                        nax, nay, naz, nphi = unscaled(sax, say, saz, sphi, scale_m, inv_l)
-                    else:
-                        nax, nay, naz, nphi = _node_sum(xi, yi, zi, nbuf, n_n)
+                pax, pay, paz, pphi, nax, nay, naz, nphi = target_sums(
+                    xi, yi, zi, gcx, gcy, gcz, hi_k, masses[k] / scale_m, pbuf, pbuf32, n_p,
+                    length_p, nbuf, nbuf32, n_n, length, scale_m, box_size, inv_two_rs, cut2,
+                    table, table32)
                 # The target itself is in the particle list (its leaf is always opened); it
                 # adds no force and the potential m_i phi(0, h_i) (erfc(0) = 1), removed here
                 # (the float32 particle sum removes it itself: _particle_sum32).

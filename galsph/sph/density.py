@@ -341,9 +341,9 @@ def _distance_list(xi, yi, zi, cand, n_c, radius2, box_size, flags, r2_buf, r_li
 #: lattice: the density pass 7 % faster than with the terms stored and summed in order.
 SUMS_FASTMATH = FASTMATH | {"reassoc"}
 
-#: Rows of the neighbour record of :func:`_final_sums` (candidate rows 0-7, then r, r^2).
-_P_X, _P_Y, _P_Z, _P_VX, _P_VY, _P_VZ, _P_M, _P_MA, _P_R, _P_R2 = range(10)
-_PAIR_ROWS = 10
+#: Rows of the neighbour record of :func:`_final_sums` (candidate rows 0-7, then r).
+_P_X, _P_Y, _P_Z, _P_VX, _P_VY, _P_VZ, _P_M, _P_MA, _P_R = range(9)
+_PAIR_ROWS = 9
 
 
 @njit(cache=True, fastmath=SUMS_FASTMATH, error_model="numpy")
@@ -370,7 +370,7 @@ def _neighbour_sums(row, h, xi, yi, zi, vxi, vyi, vzi, pairs, n, lx, ly, lz, wei
         m = pairs[_P_M, e]
         rho += m * w
         drho_dh += m * dw_dh
-        g = m * (kernel_dw_dr_row(row, r, h) / r if pairs[_P_R2, e] > 0.0 else 0.0)
+        g = m * (kernel_dw_dr_row(row, r, h) / r if r > 0.0 else 0.0)
         dvx = vxi - pairs[_P_VX, e]
         dvy = vyi - pairs[_P_VY, e]
         dvz = vzi - pairs[_P_VZ, e]
@@ -394,7 +394,7 @@ def _final_sums(row, h, xi, yi, zi, vxi, vyi, vzi, cand, c_list, r_list, r2_buf,
 
     The list is first cut to the neighbours, the entries with a kernel term at all (r / h < 1
     or r^2 < h^2: exactly the entries that add something, so the sums are those over the
-    whole list); their candidate rows, r and r^2 are copied in list order (a gather per row,
+    whole list); their candidate rows and r are copied in list order (a gather per row,
     measured 3x faster than record by record); then :func:`_neighbour_sums`. ``c_list`` is
     overwritten. Springel 2005, eqs. 5 and 8; Price 2012, eqs. 38-39 (module docstring)."""
     inv_h = 1.0 / h
@@ -407,7 +407,6 @@ def _final_sums(row, h, xi, yi, zi, vxi, vyi, vzi, cand, c_list, r_list, r2_buf,
         r2 = r2_buf[c]
         c_list[n] = c
         pairs[_P_R, n] = r
-        pairs[_P_R2, n] = r2
         n_found += r2 < h2
         n += (r * inv_h < 1.0) | (r2 < h2)
     for q in range(_P_MA + 1 if weighted else _P_MA):

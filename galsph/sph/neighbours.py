@@ -43,7 +43,7 @@ import numba
 import numpy as np
 from numba import njit, prange
 
-from galsph.tree.build import gather, gather_rows, target_prefix
+from galsph.tree.build import coordinate_bounds, gather, gather_rows, target_prefix
 
 #: Largest number of tree particles sharing one neighbour walk (speed only; results do not
 #: depend on it). Measured on 2 cores, 1e5 perturbed lattice: 32-128 within noise, 16 is
@@ -101,20 +101,6 @@ def _same_rows(positions, order, tree_positions):
             if positions[p, d] != tree_positions[k, d]:
                 differ += 1
     return differ == 0
-
-
-@njit(cache=True, parallel=True)
-def _outside_box(positions, box):
-    """Number of coordinates outside [0, box] (one parallel pass; numpy's strided
-    ``min(axis=0)`` and ``max(axis=0)`` over the (N, 3) array took 4 ms at N = 1e5, 4 % of
-    a density pass)."""
-    outside = 0
-    for k in prange(positions.shape[0]):
-        for d in range(3):
-            x = positions[k, d]
-            if x < 0.0 or x > box[d]:
-                outside += 1
-    return outside
 
 
 @njit(cache=True, parallel=True)
@@ -385,8 +371,11 @@ def validate_common(tree, positions, velocities, masses, active, n_gas, kernel_i
         box = np.broadcast_to(box, (3,)).copy()
         if np.any(~np.isfinite(box)) or np.any(box <= 0):
             raise ValueError(f"box_size must be three positive lengths, got {box_size}")
-        if check_tree and _outside_box(tree.positions, box) > 0:
-            raise ValueError("periodic positions must be wrapped into [0, box_size) per axis")
+        if check_tree:
+            low, high = coordinate_bounds(tree.positions)
+            if (low < 0).any() or (high > box).any():
+                raise ValueError("periodic positions must be wrapped into [0, box_size) per "
+                                 "axis")
     velocities = np.ascontiguousarray(velocities, dtype=np.float64)
     if velocities.shape != (n, 3):
         raise ValueError(f"velocities must have shape ({n}, 3), got {velocities.shape}")
