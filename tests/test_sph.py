@@ -258,6 +258,33 @@ def test_active_subset_matches_all_active():
     np.testing.assert_array_equal(part.max_signal_velocity, full.max_signal_velocity[active])
 
 
+@pytest.mark.parametrize("name", ["cubic_spline", "wendland_c4"])
+def test_active_subset_with_scattered_guesses(name):
+    """Scattered h guesses (5 %) on a perturbed periodic lattice: a target whose Newton step
+    converges just beyond its group's search radius must not take one more step in a group
+    whose radius is smaller (an active subset) than in the all-active call. Before the fix,
+    one particle of 8000 (Wendland C4) differed by 4e-12 in h between the two calls."""
+    rng = np.random.default_rng(1)
+    n_side = 20
+    g = (np.arange(n_side) + 0.5) / n_side
+    x = np.stack(np.meshgrid(g, g, g, indexing="ij"), -1).reshape(-1, 3)
+    x = np.mod(x + (rng.random(x.shape) - 0.5) * 0.2 / n_side, 1.0)
+    v = 0.1 * rng.standard_normal(x.shape)
+    n = x.shape[0]
+    m = np.full(n, 1.0 / n)
+    kernel = KERNELS[name]
+    n_ngb = kernel.default_neighbours
+    tree = build_tree(x, m, 0.01)
+    guess = np.cbrt(3 * n_ngb / (4 * np.pi * n)) * (1 + 0.05 * rng.standard_normal(n))
+    for seed in range(3):
+        full = compute_density(tree, x, v, m, guess, np.arange(n), n, kernel.id, n_ngb,
+                               box_size=1.0)
+        active = np.sort(np.random.default_rng(seed).choice(n, n // 7, replace=False))
+        sub = compute_density(tree, x, v, m, guess, active, n, kernel.id, n_ngb, box_size=1.0)
+        for field in sub._fields:
+            np.testing.assert_array_equal(getattr(sub, field), getattr(full, field)[active])
+
+
 def test_h_bounds_hold_particles_at_the_bound():
     x, v, m, n_gas = clumpy_set(False)
     tree = build_tree(x, m, 0.01)

@@ -26,41 +26,65 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
-from galsph.sph.neighbours import (SPH_GROUP_SIZE, gather_group, group_box, minimum_image,
-                                   prepare_walk, tree_order_field)
+from galsph.sph.neighbours import (SPH_GROUP_SIZE, gather_group, group_box, prepare_walk,
+                                   separation, tree_order_field)
+
+
+@njit(cache=True)
+def _smallest_bin(xi, yi, zi, h_i, own_bin, cand, bins, n_c, lx, ly, lz):
+    """Smallest bin among the candidates (rows x, y, z, h of ``cand``, their ``bins``) with
+    ``r^2 < max(h_i, h_j)^2``, and ``own_bin``. One branch-free pass over integer bins (it
+    vectorises without fast-math flags; the pair test's arithmetic is the same as before)."""
+    hx, hy, hz = 0.5 * lx, 0.5 * ly, 0.5 * lz
+    smallest = own_bin
+    for c in range(n_c):
+        _, _, _, r2 = separation(xi, yi, zi, cand[0, c], cand[1, c], cand[2, c], lx, ly, lz,
+                                 hx, hy, hz)
+        h_ij = max(h_i, cand[3, c])
+        smallest = min(smallest, bins[c] if r2 < h_ij * h_ij else own_bin)
+    return smallest
 
 
 @njit(cache=True, parallel=True)
 def _min_bins(positions, h_tree, slot, candidate_reach, bin_tree, box_min, box_max,
               next_node, is_leaf, first, count, reach, group_first, group_count, box_size,
-              out_tree):
-    half = 0.5 * box_size
-    for g in prange(group_first.shape[0]):
-        lo_k = group_first[g]
-        hi_k = lo_k + group_count[g]
+              n_chunks, out_tree):
+    """Per group of targets: one candidate gather, the candidates' rows copied (a gather per
+    row), then :func:`_smallest_bin` per target."""
+    n_groups = group_first.shape[0]
+    for chunk in prange(n_chunks):
+        index = np.empty(256, dtype=np.int64)
+        flags = np.empty(256, dtype=np.bool_)
+        cand = np.empty((4, 256))
+        bins = np.empty(256, dtype=np.int64)
         lo = np.empty(3)
         hi = np.empty(3)
-        radius = group_box(positions, h_tree, slot, lo_k, hi_k, lo, hi)
-        if radius == 0.0:
-            continue
-        n_c, candidates, _ = gather_group(
-            box_min, box_max, next_node, is_leaf, first, count, reach, positions,
-            candidate_reach, lo, hi, radius, box_size, np.empty(256, dtype=np.int64),
-            np.empty(256, dtype=np.bool_))
-        for k in range(lo_k, hi_k):
-            if slot[k] < 0:
+        for g in range(chunk * n_groups // n_chunks, (chunk + 1) * n_groups // n_chunks):
+            lo_k = group_first[g]
+            hi_k = lo_k + group_count[g]
+            radius = group_box(positions, h_tree, slot, lo_k, hi_k, lo, hi)
+            if radius == 0.0:
                 continue
-            h_k = h_tree[k]
-            smallest = bin_tree[k]
+            n_c, index, flags = gather_group(
+                box_min, box_max, next_node, is_leaf, first, count, reach, positions,
+                candidate_reach, lo, hi, radius, box_size, index, flags)
+            if cand.shape[1] < index.shape[0]:
+                cand = np.empty((4, index.shape[0]))
+                bins = np.empty(index.shape[0], dtype=np.int64)
+            for d in range(3):
+                for c in range(n_c):
+                    cand[d, c] = positions[index[c], d]
             for c in range(n_c):
-                j = candidates[c]
-                dx = minimum_image(positions[k, 0] - positions[j, 0], box_size[0], half[0])
-                dy = minimum_image(positions[k, 1] - positions[j, 1], box_size[1], half[1])
-                dz = minimum_image(positions[k, 2] - positions[j, 2], box_size[2], half[2])
-                h_kj = max(h_k, h_tree[j])
-                if dx * dx + dy * dy + dz * dz < h_kj * h_kj:
-                    smallest = min(smallest, bin_tree[j])
-            out_tree[k] = smallest
+                cand[3, c] = h_tree[index[c]]
+            for c in range(n_c):
+                bins[c] = np.int64(bin_tree[index[c]])
+            for k in range(lo_k, hi_k):
+                if slot[k] < 0:
+                    continue
+                out_tree[k] = _smallest_bin(
+                    positions[k, 0], positions[k, 1], positions[k, 2], h_tree[k],
+                    np.int64(bin_tree[k]), cand, bins, n_c, box_size[0], box_size[1],
+                    box_size[2])
 
 
 def min_neighbour_bin(tree, smoothing_length, time_bin, n_gas, box_size=None, targets=None,
@@ -105,7 +129,7 @@ def min_neighbour_bin(tree, smoothing_length, time_bin, n_gas, box_size=None, ta
     out_tree = bin_tree.copy()
     _min_bins(tree.positions, h_tree, walk.slot, candidate_reach, bin_tree, tree.box_min,
               tree.box_max, tree.next_node, tree.is_leaf, tree.first, tree.count, walk.reach,
-              walk.group_first, walk.group_count, box, out_tree)
+              walk.group_first, walk.group_count, box, walk.n_chunks, out_tree)
     result = time_bin[:n_gas].copy()
     gas = tree.order < n_gas
     result[tree.order[gas]] = out_tree[gas].astype(np.int64)
