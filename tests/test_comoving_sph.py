@@ -103,16 +103,16 @@ def test_constant_comoving_volume_stays_uniform_and_adiabatic(tmp_path):
     # 21: the listed outputs end on a = 1 (a duplicate of that last snapshot, written before
     # the listed time within rounding of a_end counted as it, is gone)
     assert result["n_snapshots"] == 21
-    # measured 3.6e-7 (rho'), 1.6e-15 (A, per particle), 2.4e-7 (u a^2): the issue's 1e-3 is
+    # measured 2.1e-7 (rho'), 1.6e-15 (A, per particle), 1.4e-7 (u a^2): the issue's 1e-3 is
     # met by three orders; the lattice's symmetry cancels the pair forces, so this checks the
     # drift/kick factors and the density prediction. What is left in rho' (and so in u a^2 =
     # A rho'^(gamma - 1) / (gamma - 1), 2/3 of it) is the smoothing-length solve's tolerance
-    # (SPH: h_tolerance, 1e-4): measured 3.6e-7, 1.2e-7 and 1.6e-8 at tolerances 1e-4, 1e-5 and
-    # 1e-6; within that it moves with round-off (8.1e-8 when first measured, 2.1e-7 before the
-    # h iteration's sums were vectorised)
-    assert result["density_mean_error_max"] < 1e-6
+    # (SPH: h_tolerance, 1e-4): measured 2.1e-7, 2.5e-8 and 4.2e-9 at tolerances 1e-4, 1e-5
+    # and 1e-6. Within that it moves with round-off (8.1e-8 when first measured; 3.6e-7 with
+    # the h iteration's sums reassociated, a variant tried and dropped in issue 16)
+    assert result["density_mean_error_max"] < 6e-7
     assert result["entropy_max_error_max"] < 1e-12
-    assert result["internal_energy_error_max"] < 7e-7
+    assert result["internal_energy_error_max"] < 4e-7
     # peculiar velocities measured 1.8e-10 km/s (<< 1 km/s)
     assert result["velocity_rms_max"] < 1e-6
     # the SPH density of the lattice is 0.4 % above rho_bar' (48 neighbours): an offset of the

@@ -81,14 +81,6 @@ REGATHER_FACTOR = 1.1
 #: (:data:`galsph.sph.neighbours.CANDIDATE_SLACK`) is larger, so such entries are gathered.
 LIST_SLACK = 1.0 + 1e-12
 
-#: Fast-math flags of the neighbour sums: :data:`~galsph.sph.kernels.FASTMATH` and
-#: ``reassoc``, so that LLVM vectorises the sums (partial sums per SIMD lane). That is safe for
-#: reproducibility here because the sums run over a target's neighbours alone (r < h, in tree
-#: order: :func:`_support_sums`, :func:`_final_sums`), a list that does not depend on the group or on which other
-#: particles are active; the partial sums therefore do not either. Measured on 2 cores, N = 1e5
-#: lattice: the density pass 7 % faster than with the terms stored and summed in order.
-SUMS_FASTMATH = FASTMATH | {"reassoc"}
-
 
 class DensityResult(NamedTuple):
     """Results of :func:`compute_density`, arrays over the active particles (in their order).
@@ -140,43 +132,30 @@ def density_pair(row, r, h):
 
 
 @njit(cache=True, fastmath=FASTMATH, error_model="numpy")
-def _kernel_mass_sums(row, h, r_list, m_list, n, r_buf, m_buf):
+def _kernel_mass_sums(row, h, r_list, m_list, n, q_buf, w_buf, dw_buf):
     """``h^3 rho(h)`` and its derivative ``d(h^3 rho)/dh`` over a target's distance list.
 
-    ``h^3 rho = sum_j m_j w(r_j / h)``; ``d/dh = -sum_j m_j q_j w'(q_j) / h``. The list is
-    first cut to the entries inside the support (r / h < 1: exactly those with a term), in
-    list order, into ``r_buf``, ``m_buf``; then :func:`_support_sums`."""
+    ``h^3 rho = sum_j m_j w(r_j / h)``; ``d/dh = -sum_j m_j q_j w'(q_j) / h``. The kernel
+    values first (one independent pass; it vectorises), then the sums in list order (w = 0
+    beyond the support adds exactly nothing)."""
     inv_h = 1.0 / h
-    k = 0
-    for j in range(n):  # branch-free: every entry is written, k advances by the flag
-        r = r_list[j]
-        r_buf[k] = r
-        m_buf[k] = m_list[j]
-        k += r * inv_h < 1.0
-    mass_sum, slope = _support_sums(row, inv_h, r_buf, m_buf, k)
-    return mass_sum, slope * inv_h
-
-
-@njit(cache=True, fastmath=SUMS_FASTMATH, error_model="numpy")
-def _support_sums(row, inv_h, r_buf, m_buf, n):
-    """``sum_j m_j w(q_j)`` and ``-sum_j m_j q_j w'(q_j)`` over the n entries inside the
-    support. One fused pass with :data:`SUMS_FASTMATH` (it vectorises): the entries are a
-    target's neighbours at this h in tree order, a list that does not depend on the group or
-    on which other particles are active, so neither do the partial sums."""
+    for j in range(n):
+        q = r_list[j] * inv_h
+        w, dw = kernel_eval(row, q)
+        q_buf[j] = q
+        w_buf[j] = w
+        dw_buf[j] = dw
     mass_sum = 0.0
     slope = 0.0
     for j in range(n):
-        q = r_buf[j] * inv_h
-        w, dw = kernel_eval(row, q)
-        m = m_buf[j]
-        mass_sum += m * w
-        slope -= m * q * dw
-    return mass_sum, slope
+        mass_sum += m_list[j] * w_buf[j]
+        slope -= m_list[j] * q_buf[j] * dw_buf[j]
+    return mass_sum, slope * inv_h
 
 
 @njit(cache=True)
 def _solve_smoothing_length(row, r_list, m_list, n, target, h, lo, hi, reach, tol,
-                            h_min, h_max, iterations, r_buf, m_buf):
+                            h_min, h_max, iterations, q_buf, w_buf, dw_buf):
     """Newton-Raphson with bisection safeguard for ``h^3 rho(h) = target`` (module docstring).
 
     ``[lo, hi]`` brackets the root (``hi = inf`` until an h with F > 0 is seen); the list
@@ -190,7 +169,7 @@ def _solve_smoothing_length(row, r_list, m_list, n, target, h, lo, hi, reach, to
         if iterations >= MAX_ITERATIONS:
             return h, lo, hi, 2, iterations
         iterations += 1
-        mass_sum, slope = _kernel_mass_sums(row, h, r_list, m_list, n, r_buf, m_buf)
+        mass_sum, slope = _kernel_mass_sums(row, h, r_list, m_list, n, q_buf, w_buf, dw_buf)
         residual = mass_sum - target
         if residual == 0.0:
             return h, lo, hi, 0, iterations
@@ -232,11 +211,11 @@ def _solve_smoothing_length(row, r_list, m_list, n, target, h, lo, hi, reach, to
 def _candidate_buffers(capacity):
     """Per-chunk scratch of :func:`_density_groups` for ``capacity`` candidates: the candidate
     rows (x, y, z, vx, vy, vz, m, and m a of the entropy weights), r^2, the distance list (r,
-    m, candidate number), the support lists of the h iterations and the neighbour records of
+    m, candidate number), the kernel values of the h iterations and the neighbour records of
     the final sums."""
     return (np.empty((8, capacity)), np.empty(capacity), np.empty(capacity),
             np.empty(capacity), np.empty(capacity, dtype=np.int64), np.empty(capacity),
-            np.empty(capacity), np.empty((_PAIR_ROWS, capacity)))
+            np.empty(capacity), np.empty(capacity), np.empty((_PAIR_ROWS, capacity)))
 
 
 @njit(cache=True, parallel=True)
@@ -254,7 +233,7 @@ def _density_groups(positions, velocities, masses, particle_reach, reach, box_mi
     for chunk in prange(n_chunks):
         index = np.empty(1024, dtype=np.int64)
         flags = np.empty(1024, dtype=np.bool_)
-        (cand, r2_buf, r_list, m_list, c_list, r_buf, m_buf,
+        (cand, r2_buf, r_list, m_list, c_list, q_buf, w_buf, dw_buf,
          pairs) = _candidate_buffers(index.shape[0])
         row = kernel_row(kernel_id)
         t_pos = np.empty(max_group, dtype=np.int64)
@@ -285,7 +264,7 @@ def _density_groups(positions, velocities, masses, particle_reach, reach, box_mi
                     box_min, box_max, next_node, is_leaf, first, count, reach, positions,
                     particle_reach, lo, hi, radius, box_size, index, flags)
                 if cand.shape[1] < index.shape[0]:
-                    (cand, r2_buf, r_list, m_list, c_list, r_buf, m_buf,
+                    (cand, r2_buf, r_list, m_list, c_list, q_buf, w_buf, dw_buf,
                      pairs) = _candidate_buffers(index.shape[0])
                 for d in range(3):  # row by row: a gather per row
                     for c in range(n_c):
@@ -315,7 +294,8 @@ def _density_groups(positions, velocities, masses, particle_reach, reach, box_mi
                     else:
                         h, h_lo, h_hi, status, iterations = _solve_smoothing_length(
                             row, r_list, m_list, n_r, norm * masses[k], t_h[t], t_lo[t],
-                            t_hi[t], radius, tol, h_min, h_max, t_iter[t], r_buf, m_buf)
+                            t_hi[t], radius, tol, h_min, h_max, t_iter[t], q_buf, w_buf,
+                            dw_buf)
                         t_h[t] = h
                         t_lo[t] = h_lo
                         t_hi[t] = h_hi
@@ -368,6 +348,14 @@ def _distance_list(xi, yi, zi, cand, n_c, radius2, box_size, flags, r2_buf, r_li
         m_list[e] = cand[6, c_list[e]]
     return n
 
+
+#: Fast-math flags of the neighbour sums: :data:`~galsph.sph.kernels.FASTMATH` and
+#: ``reassoc``, so that LLVM vectorises the sums (partial sums per SIMD lane). That is safe for
+#: reproducibility here because the sums run over a target's neighbours alone (r < h, in tree
+#: order, :func:`_final_sums`), a list that does not depend on the group or on which other
+#: particles are active; the partial sums therefore do not either. Measured on 2 cores, N = 1e5
+#: lattice: the density pass 7 % faster than with the terms stored and summed in order.
+SUMS_FASTMATH = FASTMATH | {"reassoc"}
 
 #: Rows of the neighbour record of :func:`_final_sums` (candidate rows 0-7, then r).
 _P_X, _P_Y, _P_Z, _P_VX, _P_VY, _P_VZ, _P_M, _P_MA, _P_R = range(9)
