@@ -28,10 +28,10 @@ import statistics
 import time
 from pathlib import Path
 
-import h5py
 import numba
 import numpy as np
 
+from galsph.io.ic import read_ic
 from galsph.sph import KERNELS, compute_density
 from galsph.sph.limiter import min_neighbour_bin
 from galsph.tree import build_tree
@@ -44,10 +44,10 @@ def main():
     parser.add_argument("--ic", default=str(DEFAULT_IC))
     parser.add_argument("--repeat", type=int, default=7)
     args = parser.parse_args()
-    with h5py.File(args.ic, "r") as f:
-        x = f["PartType0/Coordinates"][:].astype(np.float64)
-        m = f["PartType0/Masses"][:].astype(np.float64)
-    n = m.shape[0]
+    particles = read_ic(args.ic).particles  # gas first
+    n = particles.n_gas
+    x = particles.Coordinates[:n]
+    m = particles.Masses[:n]
     kernel = KERNELS["cubic_spline"]
     tree = build_tree(x, m, 0.01)
     radius = np.linalg.norm(x - np.average(x, axis=0, weights=m), axis=1)

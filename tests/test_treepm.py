@@ -47,9 +47,9 @@ def test_truncation_table_matches_erfc_and_ends_in_zeros():
 
 
 def test_float32_table_lookup_follows_the_float64_one():
-    # sums.truncation_functions32 reads the float32 copy of the same table (its steps per unit
-    # written as 1024 there): measured 6.5e-8 and 5.4e-8 at most, float32's resolution of
-    # the index (u 1024 up to 8192: 2^-11 of a step) and of the values
+    # sums.truncation_functions32 reads the float32 copy of the same table: measured 6.5e-8
+    # and 5.4e-8 at most, float32's resolution of the index (u 1024 up to 8192: 2^-11 of a
+    # step) and of the values
     u = np.linspace(0.0, 7.9, 20001)
     c64, s64 = np.array([truncation_functions(TRUNCATION_TABLE, x) for x in u]).T
     c32, s32 = np.array([truncation_functions32(TRUNCATION_TABLE32, np.float32(x))

@@ -85,8 +85,8 @@ import numpy as np
 from numba import njit, prange
 
 from galsph.gravity.softening import softened_force_factor, softened_potential
-from galsph.gravity.sums import (_node_sum, _node_sum32, _particle_sum, _particle_sum32,
-                                 truncation_functions32, unscaled)
+from galsph.gravity.sums import (TABLE_STEPS_PER_UNIT, _node_sum, _node_sum32, _particle_sum,
+                                 _particle_sum32, truncation_functions32, unscaled)
 
 TWO_OVER_SQRT_PI = 2.0 / math.sqrt(math.pi)
 
@@ -97,8 +97,8 @@ BOX_TRACE = 6    # trace of the second moment about the centre of mass, sum m |x
 BOX_RECORD = 8
 
 
-#: Steps per unit u of the truncation table, and where it ends (zeros from there on).
-TABLE_STEPS_PER_UNIT = 1024
+#: Where the truncation table ends (zeros from there on); its steps per unit u,
+#: TABLE_STEPS_PER_UNIT, are defined in :mod:`galsph.gravity.sums` for its float32 lookup.
 TABLE_END = 8.0
 
 

@@ -123,11 +123,16 @@ def spline32(u):
     return f, p
 
 
+#: Steps per unit u of TreePM's truncation table (:func:`galsph.gravity.shortrange.
+#: truncation_table`; defined here, where the float32 lookup needs it, and imported there).
+TABLE_STEPS_PER_UNIT = 1024
+
+
 @njit(cache=True, fastmath=True, error_model="numpy")
 def truncation_functions32(table32, u):
     """:func:`galsph.gravity.shortrange.truncation_functions` in float32 (``table32``: its
-    table as float32, 1024 steps per unit u; ``u`` a float32)."""
-    x = min(u * np.float32(1024.0), np.float32(table32.shape[0] - 2))
+    table as float32; ``u`` a float32)."""
+    x = min(u * np.float32(TABLE_STEPS_PER_UNIT), np.float32(table32.shape[0] - 2))
     k = int(x)
     f = x - np.float32(k)
     return (table32[k, 0] + f * (table32[k + 1, 0] - table32[k, 0]),
